@@ -1,0 +1,56 @@
+# WAM-V platform of the vision-lidar paper (usv-vision-lidar-fusion-wamv.txt).
+# Camera: Baumer VCXG-25M with the calibrated intrinsics of the paper's Table 1. The paper does
+# not state the image size; 1280x1024 is assumed (it keeps the calibrated principal point inside
+# the image). Table 2's distortion values are not legible in the text: zero distortion here.
+# Lidar: Velodyne VLP-16, limited to 60 m and +-45 degrees as in the paper.
+version: 1
+platform:
+  name: wamv
+  description: WAM-V 16 ft catamaran, RobotX configuration (camera + VLP-16 + INS)
+  paper: usv-vision-lidar-fusion-wamv
+  length_m: 4.9
+  beam_m: 2.4
+origin:
+  latitude_deg: 21.3099
+  longitude_deg: -157.8890
+sensors:
+  - type: camera
+    name: front
+    topic: /camera/front/image_raw/compressed
+    frame_id: camera_front_optical
+    rate_hz: 15
+    width: 1280
+    height: 1024
+    fx: 1289.193642
+    fy: 1289.865271
+    cx: 654.435167
+    cy: 568.754916
+    distortion: [0.0, 0.0, 0.0, 0.0, 0.0]
+    mount: {x_m: 1.2, y_m: 0.0, z_m: 1.6, pitch_deg: 2.0}
+  - type: lidar
+    name: lidar
+    topic: /velodyne_points
+    frame_id: velodyne
+    rate_hz: 10
+    model: VLP-16
+    channels: 16
+    vertical_fov_min_deg: -15
+    vertical_fov_max_deg: 15
+    azimuth_resolution_deg: 0.2
+    max_range_m: 60
+    azimuth_limit_deg: 45
+    range_noise_m: 0.03
+    mount: {x_m: 1.0, y_m: 0.0, z_m: 1.9}
+  - type: imu
+    name: imu
+    topic: /imu/data
+    frame_id: imu_link
+    rate_hz: 100
+  - type: gnss
+    name: gnss
+    topic: /gnss/fix
+    frame_id: gnss_link
+    rate_hz: 10
+    horizontal_noise_m: 0.5
+pipeline:
+  reorder_tolerance_s: 0.1

@@ -30,7 +30,6 @@ config_app = typer.Typer(help="Show and validate configs.", no_args_is_help=True
 app.add_typer(config_app, name="config")
 
 console = Console()
-err_console = Console(stderr=True)
 
 
 @app.command()
@@ -48,7 +47,7 @@ def config_show(
     try:
         config = load_config(preset)
     except ConfigError as exc:
-        err_console.print(f"[red]invalid config[/red]\n{exc}", markup=True, highlight=False)
+        typer.echo(f"invalid config\n{exc}", err=True)
         raise typer.Exit(2) from None
     data = config.model_dump(mode="json")
     if as_json:
@@ -63,7 +62,7 @@ def config_validate(path: Path = typer.Argument(..., help="YAML config file")) -
     try:
         config = load_config(path)
     except ConfigError as exc:
-        err_console.print(str(exc), markup=False, highlight=False)
+        typer.echo(str(exc), err=True)  # plain: rich would wrap the field paths
         raise typer.Exit(2) from None
     console.print(
         f"{path}: valid ({config.platform.name}, {len(config.sensors)} sensors: "

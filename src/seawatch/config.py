@@ -47,6 +47,8 @@ __all__ = [
     "preset_path",
     "load_config",
     "parse_config",
+    "read_yaml",
+    "validate_model",
 ]
 
 PRESET_DIR = Path(__file__).resolve().parent / "presets"
@@ -332,21 +334,41 @@ def _format_location(data: Any, loc: tuple) -> str:
     return "".join(parts) or "<root>"
 
 
-def parse_config(data: Any, source: str = "<config>") -> SeawatchConfig:
-    """Validate a dict (already parsed YAML) into a :class:`SeawatchConfig`."""
+def validate_model(model: type[BaseModel], data: Any, source: str, error: type[ConfigError] = ConfigError):
+    """Validate ``data`` into ``model``; on failure raise ``error`` naming source, field path, reason.
+
+    Shared by every YAML-backed model of seawatch (configs, scenarios).
+    """
     if not isinstance(data, dict):
-        raise ConfigError(f"{source}: expected a mapping at the top level, got {type(data).__name__}")
+        raise error(f"{source}: expected a mapping at the top level, got {type(data).__name__}")
     try:
-        return SeawatchConfig.model_validate(data)
+        return model.model_validate(data)
     except ValidationError as exc:
         lines = []
         for err in exc.errors():
             where = _format_location(data, tuple(err["loc"]))
-            msg = err["msg"]
-            if err["type"] == "extra_forbidden":
-                msg = "unknown field (misspelled?)"
+            msg = "unknown field (misspelled?)" if err["type"] == "extra_forbidden" else err["msg"]
             lines.append(f"{source}: {where}: {msg}")
-        raise ConfigError("\n".join(lines)) from None
+        raise error("\n".join(lines)) from None
+
+
+def read_yaml(path: Path, error: type[ConfigError] = ConfigError) -> Any:
+    """Parse a YAML file safely (no Python object tags); errors name the file, line and column."""
+    if not path.is_file():
+        raise error(f"{path}: no such file")
+    try:
+        return yaml.safe_load(path.read_text(encoding="utf-8"))
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        raise error(f"{path}:{where} invalid YAML: {getattr(exc, 'problem', exc)}") from None
+    except UnicodeDecodeError as exc:
+        raise error(f"{path}: not a UTF-8 text file ({exc.reason})") from None
+
+
+def parse_config(data: Any, source: str = "<config>") -> SeawatchConfig:
+    """Validate a dict (already parsed YAML) into a :class:`SeawatchConfig`."""
+    return validate_model(SeawatchConfig, data, source)
 
 
 def load_config(path_or_preset: str | Path) -> SeawatchConfig:
@@ -354,14 +376,4 @@ def load_config(path_or_preset: str | Path) -> SeawatchConfig:
     path = Path(path_or_preset)
     if not path.suffix and not path.exists():
         path = preset_path(str(path_or_preset))
-    if not path.is_file():
-        raise ConfigError(f"{path}: no such config file")
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        raise ConfigError(f"{path}:{where} invalid YAML: {getattr(exc, 'problem', exc)}") from None
-    except UnicodeDecodeError as exc:
-        raise ConfigError(f"{path}: not a UTF-8 text file ({exc.reason})") from None
-    return parse_config(data, str(path))
+    return parse_config(read_yaml(path), str(path))

@@ -82,7 +82,12 @@ def config_list() -> None:
 @app.command()
 def demo() -> None:
     """Show the most complete thing seawatch does today (grows into the end-to-end demo)."""
-    from seawatch.geometry import PinholeCamera, camera_world_from_optical, horizon_dip, horizon_line
+    from seawatch.geometry import (
+        PinholeCamera,
+        camera_world_from_optical,
+        horizon_dip,
+        horizon_line,
+    )
     from seawatch.geometry.transforms import RigidTransform
 
     console.print(
@@ -103,7 +108,7 @@ def demo() -> None:
             rotation = camera_world_from_optical(0.0, 0.0, 0.0, mount)
             height = cam.mount.z_m
             line = horizon_line(camera, rotation, height)
-            v = line.v_at(cam.width / 2)
+            v = line.v_at(cam.width / 2) if line is not None else float("nan")
             r20 = range_from_horizon_offset(20.0, cam.fy, height)
             r100 = range_from_horizon_offset(100.0, cam.fy, height)
             table.add_row(

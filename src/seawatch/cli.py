@@ -118,6 +118,89 @@ def demo() -> None:
     console.print(table)
 
 
+@app.command()
+def simulate(
+    scenario: str = typer.Option("gate", "--scenario", "-s", help="preset name (see --list) or a scenario YAML file"),
+    duration: float | None = typer.Option(None, "--duration", help="simulated seconds (default: the scenario's)"),
+    seed: int | None = typer.Option(None, "--seed", help="random seed (default: the scenario's; presets: 0)"),
+    out: Path | None = typer.Option(None, "--out", "-o", help="output ROS 2 bag, FILE.mcap (default: <scenario>.mcap)"),
+    dump_scenario: Path | None = typer.Option(None, "--dump-scenario", help="write the resolved scenario YAML and exit"),
+    masks: bool = typer.Option(False, "--masks", help="also record ground-truth masks (PNG)"),
+    no_progress: bool = typer.Option(False, "--no-progress", help="no progress bar"),
+    list_: bool = typer.Option(False, "--list", help="list the scenario presets and exit"),
+) -> None:
+    """Simulate a scenario and record every sensor, ground truth and TF into one ROS 2 MCAP bag."""
+    from seawatch.sim.presets import PRESET_DESCRIPTIONS, build_preset, preset_names
+    from seawatch.sim.scenario import ScenarioError, load_scenario, parse_scenario, scenario_to_yaml
+
+    if list_:
+        table = Table(title="Scenario presets (seawatch simulate --scenario NAME)")
+        table.add_column("preset")
+        table.add_column("description")
+        for name in preset_names():
+            table.add_row(name, PRESET_DESCRIPTIONS[name])
+        console.print(table)
+        return
+    source = Path(scenario)
+    try:
+        if scenario in preset_names():
+            resolved = build_preset(scenario, seed if seed is not None else 0)
+            config_dir = None
+        elif source.is_file():
+            resolved = load_scenario(source)
+            config_dir = source.resolve().parent
+        else:
+            typer.echo(f"unknown scenario {scenario!r}: not a preset ({', '.join(preset_names())}) "
+                       "and not a file", err=True)
+            raise typer.Exit(2)
+        overrides = {}
+        if seed is not None:
+            overrides["seed"] = seed
+        if duration is not None:
+            overrides["duration_s"] = duration
+        if overrides:
+            resolved = parse_scenario({**resolved.model_dump(mode="json"), **overrides}, f"{scenario} (with options)")
+    except ScenarioError as exc:
+        typer.echo(f"invalid scenario\n{exc}", err=True)  # plain: rich would wrap the field paths
+        raise typer.Exit(2) from None
+    if dump_scenario is not None:
+        dump_scenario.write_text(scenario_to_yaml(resolved), encoding="utf-8")
+        console.print(f"wrote {dump_scenario}", highlight=False)
+        return
+    out = out if out is not None else Path(f"{resolved.name}.mcap")
+    if out.suffix != ".mcap":
+        typer.echo(f"--out: expected a FILE.mcap, got {out}", err=True)
+        raise typer.Exit(2)
+
+    from seawatch.sim.recorder import record
+    from seawatch.sim.world import World
+
+    try:
+        world = World(resolved, config_dir=config_dir)
+    except ConfigError as exc:
+        typer.echo(f"invalid platform config\n{exc}", err=True)
+        raise typer.Exit(2) from None
+    result = record(world, out, progress=not no_progress, with_masks=masks)
+
+    table = Table(title=f"{out} ({result.size_bytes / 1e6:.1f} MB)")
+    table.add_column("topic")
+    table.add_column("type")
+    table.add_column("messages", justify="right")
+    for topic, count in result.counts.items():
+        table.add_row(topic, result.types[topic], str(count))
+    table.add_section()
+    table.add_row("total", "", str(result.messages))
+    console.print(table)
+    console.print(
+        f"simulated {result.duration_s:.1f} s in {result.wall_time_s:.1f} s wall time "
+        f"(real-time factor {result.real_time_factor:.2f})", highlight=False,
+    )
+    for warning in result.warnings:
+        console.print(f"[yellow]warning:[/yellow] {warning}", highlight=False)
+    if result.interrupted:
+        raise typer.Exit(130)
+
+
 def main() -> None:
     app()
 

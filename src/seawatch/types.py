@@ -42,6 +42,8 @@ __all__ = [
     "Detection",
     "Track",
     "Obstacle",
+    "ImuSample",
+    "AisSentence",
     "Message",
     "TrackStatus",
 ]
@@ -482,4 +484,50 @@ class Obstacle(_Message):
                 _set(self, name, _check_angle(f"Obstacle.{name}", value))
 
 
-Message = CameraFrame | PointCloud | RadarSweep | NavState | Detection | Track | Obstacle
+@dataclass(frozen=True, eq=False)
+class ImuSample(_Message):
+    """One IMU reading (as ``sensor_msgs/Imu``): orientation of ``frame_id`` in ENU (x, y, z, w),
+    body angular velocity (rad/s) and specific force (m/s^2, gravity included as an
+    accelerometer measures it: +9.81 on z when level and still)."""
+
+    stamp_ns: int
+    sensor: str
+    frame_id: str
+    orientation_xyzw: np.ndarray
+    angular_velocity: np.ndarray
+    linear_acceleration: np.ndarray
+    orientation_covariance: np.ndarray = field(default_factory=lambda: np.eye(3) * 1e-6)
+    angular_velocity_covariance: np.ndarray = field(default_factory=lambda: np.eye(3) * 1e-6)
+    linear_acceleration_covariance: np.ndarray = field(default_factory=lambda: np.eye(3) * 4e-4)
+    kind: ClassVar[str] = "imu_sample"
+
+    def __post_init__(self) -> None:
+        _set(self, "stamp_ns", check_stamp_ns("ImuSample.stamp_ns", self.stamp_ns))
+        check_nonempty_str("ImuSample.sensor", self.sensor)
+        check_nonempty_str("ImuSample.frame_id", self.frame_id)
+        q = as_array("ImuSample.orientation_xyzw", self.orientation_xyzw, (4,), np.float64)
+        if abs(float(np.linalg.norm(q)) - 1.0) > 1e-6:
+            raise ValueError("ImuSample.orientation_xyzw: quaternion must have unit norm")
+        object.__setattr__(self, "orientation_xyzw", q)
+        for name in ("angular_velocity", "linear_acceleration"):
+            object.__setattr__(self, name, as_array(f"ImuSample.{name}", getattr(self, name), (3,), np.float64))
+
+
+@dataclass(frozen=True, eq=False)
+class AisSentence(_Message):
+    """One AIVDM sentence (NMEA 0183 text with checksum) as an AIS receiver outputs it."""
+
+    stamp_ns: int
+    sensor: str
+    frame_id: str
+    sentence: str
+    kind: ClassVar[str] = "ais_sentence"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "stamp_ns", check_stamp_ns("AisSentence.stamp_ns", self.stamp_ns))
+        check_nonempty_str("AisSentence.sentence", self.sentence)
+
+
+Message = (
+    CameraFrame | PointCloud | RadarSweep | NavState | ImuSample | AisSentence | Detection | Track | Obstacle
+)

@@ -30,7 +30,7 @@ demo: $(VENV)/.installed
 	$(VENV)/bin/seawatch demo
 
 bench: $(VENV)/.installed-dev
-	$(PY) -m pytest -q benchmarks
+	for script in benchmarks/bench_*.py; do echo "== $$script"; $(PY) $$script || exit 1; done
 
 lint: $(VENV)/.installed-dev
 	$(VENV)/bin/ruff check src tests benchmarks

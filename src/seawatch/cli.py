@@ -29,6 +29,15 @@ app = typer.Typer(
 config_app = typer.Typer(help="Show and validate configs.", no_args_is_help=True)
 app.add_typer(config_app, name="config")
 
+
+def _mount_eval() -> None:
+    from seawatch.cli_eval import eval_app
+
+    app.add_typer(eval_app, name="eval", help="Evaluate against ground truth (tracking: Autoferry).")
+
+
+_mount_eval()
+
 console = Console()
 
 

@@ -1,0 +1,178 @@
+"""Loader of the Autoferry maritime sensor-fusion benchmark (milliAmpere, Trondheim 2021, CC0).
+
+Helgesen et al., "Heterogeneous multi-sensor tracking for an autonomous surface vehicle in a
+littoral environment", Ocean Engineering 2022; data: github.com/Autoferry/sensor_fusion_dataset.
+
+Input: a scenario folder with ``<name>_detections.json`` and ``<name>_groundTruth.json``.
+Each detection record has ``sensorID``, ``time`` (float s), ``ownshipPosition`` (north, east in
+the Piren NED frame) and ``measurement``: ``2 x M`` (north, east relative to the ownship,
+axes of NED) for lidar/radar -- a single detection comes flattened to 2 values, none as ``[]``
+-- and ``M`` bearings (radians clockwise from north; a single one as a bare number) for the
+cameras. Ground truth record ``i`` lists each target's latest sample (its own clock).
+
+Output (seawatch conventions, converted here at the edge):
+
+* frame ``piren_enu``: x = east, y = north (metres), the Piren NED frame with axes swapped;
+  bearings become ENU angles ``theta = pi/2 - bearing`` (counter-clockwise from east);
+* times in integer nanoseconds (``round(time * 1e9)``);
+* scans sorted by time (stable; the files are not always in time order, scenario 13 has
+  hundreds of late records: ``AutoferryScenario.out_of_order`` counts them).
+
+Sensor ids (the upstream README states both ``IR:3, EO:4`` and ``EO:3, IR:4``): settled from the
+data as 1 = lidar (0.5 s period, ranges <= 130 m, metre accuracy), 2 = radar (1.68 s rotation,
+ranges to 500 m, many land returns), 3 = IR, 4 = EO -- id 4 has the smaller bearing error on
+the targets in every scenario (std 1.7-2.4 deg vs 2.3-3.4 deg for id 3), as the higher
+resolution EO cameras should; see docs/tracking.md for the table.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from seawatch.tracking.config import SensorModelConfig, TrackerConfig
+from seawatch.tracking.tracker import Scan
+
+__all__ = [
+    "AUTOFERRY_SENSORS",
+    "AutoferryScenario",
+    "TargetTruth",
+    "autoferry_tracker_config",
+    "list_scenarios",
+    "load_scenario",
+    "PIREN_LLA",
+]
+
+AUTOFERRY_SENSORS = {1: "lidar", 2: "radar", 3: "ir", 4: "eo"}
+POSITION_SENSORS = {"lidar", "radar"}
+PIREN_LLA = (63.4389029083, 10.39908278, 39.923)
+FRAME_ID = "piren_enu"
+
+
+@dataclass
+class TargetTruth:
+    """One target's ground truth: sorted unique stamps (ns) and ENU positions ``(k, 2)``."""
+
+    target_id: int
+    stamps_ns: np.ndarray
+    positions: np.ndarray
+
+    def at(self, stamps_ns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Linearly interpolated positions and a mask of stamps inside the sampled span."""
+        t = np.asarray(stamps_ns, dtype=np.int64)
+        inside = (t >= self.stamps_ns[0]) & (t <= self.stamps_ns[-1])
+        rel = (t - self.stamps_ns[0]).astype(np.float64)
+        base = (self.stamps_ns - self.stamps_ns[0]).astype(np.float64)
+        pos = np.stack([np.interp(rel, base, self.positions[:, i]) for i in (0, 1)], 1)
+        return pos, inside
+
+
+@dataclass
+class AutoferryScenario:
+    name: str
+    scans: list[Scan]
+    targets: dict[int, TargetTruth]
+    out_of_order: int = 0
+    counts: dict = field(default_factory=dict)
+
+    @property
+    def scoring_stamps_ns(self) -> np.ndarray:
+        """All distinct ground-truth times of all targets."""
+        return np.unique(np.concatenate([t.stamps_ns for t in self.targets.values()]))
+
+    def truth_at(self, stamp_ns: int) -> dict[int, np.ndarray]:
+        out = {}
+        for tid, tr in self.targets.items():
+            pos, inside = tr.at(np.array([stamp_ns]))
+            if inside[0]:
+                out[tid] = pos[0]
+        return out
+
+
+def ned_to_enu(north_east: np.ndarray) -> np.ndarray:
+    ne = np.asarray(north_east, dtype=np.float64)
+    return ne[..., ::-1].copy()
+
+
+def list_scenarios(root: Path) -> list[Path]:
+    root = Path(root)
+    found = [p for p in root.iterdir() if p.is_dir() and any(p.glob("*_detections.json"))]
+    return sorted(found, key=lambda p: (len(p.name), p.name))
+
+
+def _measurements(sensor: str, raw) -> np.ndarray:
+    a = np.asarray(raw, dtype=np.float64)
+    if sensor in POSITION_SENSORS:
+        if a.size == 0:
+            return np.zeros((0, 2))
+        if a.size % 2:
+            raise ValueError(f"position measurement with {a.size} values (expected 2 x M)")
+        return ned_to_enu(a.reshape(2, -1).T)
+    bearings = a.reshape(-1)
+    return (0.5 * np.pi - bearings)[:, None]
+
+
+def load_scenario(folder: Path, sensors: set[str] | None = None) -> AutoferryScenario:
+    """Read one scenario folder (see module doc for the layout and the conversions)."""
+    folder = Path(folder)
+    det_files = list(folder.glob("*_detections.json"))
+    gt_files = list(folder.glob("*_groundTruth.json"))
+    if not det_files or not gt_files:
+        raise FileNotFoundError(f"{folder}: expected *_detections.json and *_groundTruth.json")
+    records = json.loads(det_files[0].read_text())
+    truth_records = json.loads(gt_files[0].read_text())
+    scans, counts = [], {}
+    for rec in records:
+        sensor = AUTOFERRY_SENSORS.get(int(rec["sensorID"]))
+        if sensor is None:
+            raise ValueError(f"{det_files[0]}: unknown sensorID {rec['sensorID']}")
+        if sensors is not None and sensor not in sensors:
+            continue
+        z = _measurements(sensor, rec["measurement"])
+        own = ned_to_enu(np.asarray(rec["ownshipPosition"], dtype=np.float64)[:2])
+        if sensor in POSITION_SENSORS:
+            z = z + own[None]
+        stamp = int(round(float(rec["time"]) * 1e9))
+        scans.append(Scan(stamp, sensor, z, None, own))
+        counts[sensor] = counts.get(sensor, 0) + len(z)
+    stamps = np.array([s.stamp_ns for s in scans], dtype=np.int64)
+    out_of_order = int(np.count_nonzero(stamps[1:] < np.maximum.accumulate(stamps)[:-1])) if len(stamps) else 0
+    order = np.argsort(stamps, kind="stable")
+    scans = [scans[i] for i in order]
+    samples: dict[int, dict[int, np.ndarray]] = {}
+    for group in truth_records:
+        for item in group if isinstance(group, list) else [group]:
+            tid = int(item["targetID"])
+            stamp = int(round(float(item["time"]) * 1e9))
+            samples.setdefault(tid, {})[stamp] = ned_to_enu(np.asarray(item["position"][:2], float))
+    targets = {}
+    for tid, d in sorted(samples.items()):
+        st = np.array(sorted(d), dtype=np.int64)
+        targets[tid] = TargetTruth(tid, st, np.stack([d[s] for s in st]))
+    return AutoferryScenario(folder.name, scans, targets, out_of_order, counts)
+
+
+def autoferry_tracker_config(sensors: list[str]) -> TrackerConfig:
+    """Tracker settings for the milliAmpere sensors (noise from the data's residuals)."""
+    models = {
+        "lidar": SensorModelConfig(
+            measurement="position", position_sigma_m=3.0, cluster_radius_m=12.0, max_range_m=150.0
+        ),
+        "radar": SensorModelConfig(
+            measurement="position", position_sigma_m=6.0, cluster_radius_m=15.0, max_range_m=250.0
+        ),
+        "eo": SensorModelConfig(measurement="bearing", bearing_sigma_deg=2.0, initial_range_sigma_m=80.0),
+        "ir": SensorModelConfig(measurement="bearing", bearing_sigma_deg=3.0, initial_range_sigma_m=80.0),
+    }
+    return TrackerConfig(
+        sensors={s: models[s] for s in sensors},
+        process_noise_mps2=0.5,
+        confirm_hits=3,
+        confirm_window=5,
+        delete_after_misses=5,
+        delete_after_s=8.0,
+        max_position_sigma_m=80.0,
+    )

@@ -1,0 +1,10 @@
+"""Sensor fusion: camera-lidar box fusion (vision-lidar WAM-V paper, sec. III.E.g)."""
+
+from seawatch.fusion.box_fusion import (
+    FusedBox,
+    box_iou,
+    fuse_camera_lidar_boxes,
+    project_box_3d,
+)
+
+__all__ = ["FusedBox", "box_iou", "fuse_camera_lidar_boxes", "project_box_3d"]

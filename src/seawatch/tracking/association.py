@@ -1,0 +1,49 @@
+"""Gating and global-nearest-neighbour assignment (Hungarian method, scipy).
+
+Gating comes BEFORE the assignment: pairs outside the gate are made infeasible, so the
+Hungarian solver never pairs a track with a detection it could not have produced (the
+asv_perception code assigned first and gated after, which lets one far pair displace a
+feasible one). The solver then finds the minimum-cost assignment among feasible pairs that
+pairs as many tracks as possible; every returned pair is feasible.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+from scipy.stats import chi2
+
+__all__ = ["chi2_gate_threshold", "gate", "gnn_assign"]
+
+
+def chi2_gate_threshold(probability: float, dim: int) -> float:
+    """Squared-Mahalanobis threshold that keeps ``probability`` of true measurements."""
+    return float(chi2.ppf(probability, dim))
+
+
+def gate(mahalanobis_sq: np.ndarray, threshold: float, cost=None, max_cost=None) -> np.ndarray:
+    """Boolean ``(n_tracks, n_detections)`` feasibility from the chi-square gate (and cost cap)."""
+    feasible = np.isfinite(mahalanobis_sq) & (mahalanobis_sq <= threshold)
+    if cost is not None:
+        feasible &= np.isfinite(cost)
+        if max_cost is not None:
+            feasible &= cost <= max_cost
+    return feasible
+
+
+def gnn_assign(cost: np.ndarray, feasible: np.ndarray) -> list[tuple[int, int]]:
+    """Hungarian assignment on ``cost`` restricted to ``feasible`` pairs -> ``[(track, det)]``."""
+    if cost.size == 0 or not feasible.any():
+        return []
+    rows = np.flatnonzero(feasible.any(axis=1))
+    cols = np.flatnonzero(feasible.any(axis=0))
+    sub_cost = cost[np.ix_(rows, cols)]
+    sub_feasible = feasible[np.ix_(rows, cols)]
+    finite = sub_cost[sub_feasible]
+    # An infeasible pair costs more than any complete set of feasible pairs, so the solver
+    # maximises the number of feasible pairs first; such pairs are removed afterwards.
+    big = (np.abs(finite).max() + 1.0) * (min(sub_cost.shape) + 1)
+    work = np.where(sub_feasible, sub_cost, big)
+    r, c = linear_sum_assignment(work)
+    keep = sub_feasible[r, c]
+    return list(zip(rows[r[keep]].tolist(), cols[c[keep]].tolist(), strict=True))

@@ -1,0 +1,137 @@
+"""Configuration of the trackers (phase one and single-stage) and of track fusion (phase two).
+
+Pydantic models in the style of :mod:`seawatch.config`: unknown fields are rejected, every field
+states its unit in its name or description, degrees only in ``*_deg`` fields. Build one from a
+dict (e.g. a YAML section) with :func:`tracker_config_from_dict`, which raises
+:class:`seawatch.config.ConfigError` naming the field and the reason.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from seawatch.config import ConfigError, validate_model
+
+__all__ = [
+    "SensorModelConfig",
+    "TrackerConfig",
+    "FusionConfig",
+    "tracker_config_from_dict",
+    "fusion_config_from_dict",
+]
+
+PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+NonNegativeFloat = Annotated[float, Field(ge=0, allow_inf_nan=False)]
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True)
+
+
+class SensorModelConfig(_Model):
+    """How one sensor's detections enter a tracker.
+
+    ``measurement``: ``position`` (lidar, radar: 2D position), ``bearing`` (EO/IR camera, an EKF
+    update) or ``bearing_range`` (camera with monocular range). Default noise is used when a
+    detection carries no (or a non-finite) covariance.
+    """
+
+    measurement: Literal["position", "bearing", "bearing_range"] = "position"
+    position_sigma_m: PositiveFloat = 2.0
+    bearing_sigma_deg: PositiveFloat = 2.0
+    range_sigma_fraction: PositiveFloat = Field(
+        0.2, description="monocular range sigma as a fraction of the range (dimensionless)"
+    )
+    cost: Literal["euclidean", "mahalanobis", "hellinger", "bhattacharyya", "range_relative"] = (
+        "mahalanobis"
+    )
+    gate_probability: float = Field(
+        0.999, gt=0, lt=1, description="chi-square gate on the Mahalanobis distance"
+    )
+    gate_max_cost: float | None = Field(
+        None, gt=0, description="optional extra gate on the chosen cost (its own unit)"
+    )
+    max_range_m: PositiveFloat = Field(1.0e4, description="detections farther away are dropped")
+    cluster_radius_m: NonNegativeFloat = Field(
+        0.0,
+        description="position detections of one scan closer than this are merged (extended "
+        "targets such as a 31 m vessel); 0 disables",
+    )
+    can_initiate: bool = Field(True, description="unassigned detections start tentative tracks")
+    initial_range_m: PositiveFloat = Field(
+        100.0, description="range prior of a track started from a bearing-only detection"
+    )
+    initial_range_sigma_m: PositiveFloat = 50.0
+
+    @property
+    def bearing_sigma(self) -> float:
+        return math.radians(self.bearing_sigma_deg)
+
+
+class TrackerConfig(_Model):
+    """A GNN tracker with a constant-velocity Kalman filter (Stone Soup-style components)."""
+
+    sensors: dict[str, SensorModelConfig] = Field(
+        default_factory=lambda: {"default": SensorModelConfig()},
+        description="measurement model per sensor name; 'default' serves unnamed sensors",
+    )
+    process_noise_mps2: PositiveFloat = Field(
+        0.5, description="sqrt of the white-acceleration spectral density q, m/s^2/sqrt(Hz)"
+    )
+    initial_speed_sigma_mps: PositiveFloat = 5.0
+    confirm_hits: int = Field(3, ge=1, description="M of M-of-N confirmation")
+    confirm_window: int = Field(5, ge=1, description="N of M-of-N confirmation (updates)")
+    delete_after_misses: int = Field(6, ge=1, description="consecutive missed scans of the sensor")
+    delete_after_s: PositiveFloat = Field(10.0, description="time without any update")
+    max_position_sigma_m: PositiveFloat = Field(
+        60.0, description="delete when sqrt of the largest position variance exceeds this"
+    )
+    max_dt_s: PositiveFloat = Field(60.0, description="a larger step is treated as a re-start")
+
+    @model_validator(mode="after")
+    def _window(self):
+        if self.confirm_hits > self.confirm_window:
+            raise ValueError(
+                f"confirm_hits ({self.confirm_hits}) must not exceed confirm_window "
+                f"({self.confirm_window})"
+            )
+        return self
+
+    def sensor(self, name: str) -> SensorModelConfig:
+        if name in self.sensors:
+            return self.sensors[name]
+        if "default" in self.sensors:
+            return self.sensors["default"]
+        raise KeyError(f"tracker has no measurement model for sensor {name!r}")
+
+
+class FusionConfig(_Model):
+    """Phase-two track-to-track fusion (asv_perception paper, sec. III.C.2)."""
+
+    method: Literal["covariance_intersection", "fixed_interval_smoother"] = Field(
+        "covariance_intersection",
+        description="covariance intersection (consistent for any cross-correlation) or a "
+        "Kalman filter over the sensor tracks with noise inflated by the number of sources, "
+        "smoothed over a fixed interval (the paper's choice)",
+    )
+    smoother_interval_s: PositiveFloat = 5.0
+    gate_probability: float = Field(0.999, gt=0, lt=1)
+    max_distance_m: PositiveFloat = Field(30.0, description="extra Euclidean gate between tracks")
+    max_track_age_s: PositiveFloat = Field(
+        3.0, description="a sensor track not updated for longer is ignored (silent sensor)"
+    )
+    initiating_sensors: list[str] | None = Field(
+        None, description="sensors whose tracks may start a fused obstacle (None: position ones)"
+    )
+    min_sources: int = Field(1, ge=1, description="sensors needed before an obstacle is reported")
+
+
+def tracker_config_from_dict(data, source: str = "tracker") -> TrackerConfig:
+    return validate_model(TrackerConfig, data, source, ConfigError)
+
+
+def fusion_config_from_dict(data, source: str = "fusion") -> FusionConfig:
+    return validate_model(FusionConfig, data, source, ConfigError)

@@ -1,0 +1,105 @@
+"""Association costs between predicted tracks and detections, in measurement space.
+
+Every cost takes the residuals ``d`` ``(n_tracks, n_detections, m)``, the tracks' predicted
+measurement covariances ``S_t = H P H^T`` ``(n_tracks, m, m)`` and the detections' noise
+``R`` ``(n_detections, m, m)``, and returns ``(n_tracks, n_detections)``:
+
+* ``euclidean``: ``|d|`` (the measurement's unit).
+* ``mahalanobis``: ``sqrt(d^T (S_t + R)^-1 d)``.
+* ``bhattacharyya``: between N(z_hat, S_t) and N(z, R), with ``S = (S_t + R)/2``:
+  ``D_B = d^T S^-1 d / 8 + ln(det S / sqrt(det S_t det R)) / 2`` (Bhattacharyya 1943).
+* ``hellinger``: ``sqrt(1 - exp(-D_B))`` in [0, 1] (the asv_perception paper's choice for
+  cameras, sec. III.C.1).
+* ``range_relative``: for camera detections, the residual scaled by the track's predicted
+  range: bearing components count as ``range * d_bearing`` metres over range (i.e. radians),
+  range components as ``d_range / range``, position components as ``|d| / range``; a cost in
+  radians that treats far and near targets alike.
+
+Costs are separate from gating (:mod:`seawatch.tracking.association`): the chi-square gate
+on the Mahalanobis distance is applied before the assignment whatever cost is chosen.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = [
+    "COSTS",
+    "bhattacharyya_cost",
+    "euclidean_cost",
+    "hellinger_cost",
+    "mahalanobis_squared",
+    "mahalanobis_cost",
+    "range_relative_cost",
+    "small_inverse",
+]
+
+
+def small_inverse(S: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Inverse and determinant of stacked ``(..., m, m)`` matrices; closed form for m <= 2."""
+    m = S.shape[-1]
+    if m == 1:
+        det = S[..., 0, 0]
+        return 1.0 / det[..., None, None], det
+    if m == 2:
+        a, b, c, d = S[..., 0, 0], S[..., 0, 1], S[..., 1, 0], S[..., 1, 1]
+        det = a * d - b * c
+        inv = np.empty_like(S)
+        inv[..., 0, 0] = d / det
+        inv[..., 0, 1] = -b / det
+        inv[..., 1, 0] = -c / det
+        inv[..., 1, 1] = a / det
+        return inv, det
+    return np.linalg.inv(S), np.linalg.det(S)
+
+
+def _quad(d: np.ndarray, inv: np.ndarray) -> np.ndarray:
+    return np.einsum("...i,...ij,...j->...", d, inv, d)
+
+
+def mahalanobis_squared(d, S_t, R):
+    S = S_t[:, None] + R[None]
+    inv, _ = small_inverse(S)
+    return _quad(d, inv)
+
+
+def euclidean_cost(d, S_t, R, **_):
+    return np.sqrt(np.sum(d * d, axis=-1))
+
+
+def mahalanobis_cost(d, S_t, R, **_):
+    return np.sqrt(np.maximum(mahalanobis_squared(d, S_t, R), 0.0))
+
+
+def bhattacharyya_cost(d, S_t, R, **_):
+    S = 0.5 * (S_t[:, None] + R[None])
+    inv, det = small_inverse(S)
+    _, det_t = small_inverse(S_t)
+    _, det_r = small_inverse(R)
+    return 0.125 * _quad(d, inv) + 0.5 * np.log(det / np.sqrt(det_t[:, None] * det_r[None]))
+
+
+def hellinger_cost(d, S_t, R, **_):
+    return np.sqrt(np.clip(1.0 - np.exp(-bhattacharyya_cost(d, S_t, R)), 0.0, 1.0))
+
+
+def range_relative_cost(d, S_t, R, *, predicted_range_m, angular, **_):
+    r = np.maximum(np.asarray(predicted_range_m, dtype=np.float64), 1.0)[:, None]
+    parts = []
+    linear = [i for i, a in enumerate(angular) if not a]
+    for i, ang in enumerate(angular):
+        if ang:
+            parts.append(d[..., i] ** 2)
+    if linear:
+        lin = np.sum(d[..., linear] ** 2, axis=-1)
+        parts.append(lin / r**2)
+    return np.sqrt(np.sum(parts, axis=0))
+
+
+COSTS = {
+    "euclidean": euclidean_cost,
+    "mahalanobis": mahalanobis_cost,
+    "bhattacharyya": bhattacharyya_cost,
+    "hellinger": hellinger_cost,
+    "range_relative": range_relative_cost,
+}

@@ -1,0 +1,258 @@
+"""Phase two: track-to-track fusion of N sensor-level trackers (asv_perception sec. III.C.2).
+
+Each fused obstacle holds at most one confirmed track per sensor. At every fusion step:
+
+1. sensor tracks not updated for ``max_track_age_s`` are ignored (a silent sensor drops out
+   instead of dragging stale estimates along);
+2. existing bindings are kept while the track lives; unbound tracks of each sensor are matched
+   to the obstacles that have no track of that sensor yet by the chi-square gate on the
+   Mahalanobis distance (before the assignment) and the Hungarian method;
+3. unmatched tracks of initiating sensors (default: position sensors) start new obstacles;
+4. the fused state is computed without knowing the cross-correlations between the sensor
+   tracks (they share the target's process noise):
+
+   * ``covariance_intersection`` (Julier and Uhlmann 1997): ``P^-1 = sum w_i P_i^-1``,
+     ``P^-1 x = sum w_i P_i^-1 x_i``, weights ``w_i ∝ 1 / tr(P_i)`` (the fast CI of Niehsen,
+     2002), consistent for any cross-correlation -- unlike a diagonal-only or
+     independence-assuming combination (the asv_perception code's formula);
+   * ``fixed_interval_smoother`` (the paper's choice): a CV Kalman filter per obstacle fed with
+     each source track's position when that track was updated, its covariance inflated by the
+     number of sources (which bounds the correlation effect in the same way as equal-weight CI);
+     :meth:`TrackFusion.smoothed` runs a Rauch-Tung-Striebel pass over the last
+     ``smoother_interval_s`` of that filter.
+
+Label: the label with the best probability seen over time; size: the largest of the sources;
+velocity: from the source with the most certain velocity (smallest covariance trace).
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from seawatch.tracking.association import chi2_gate_threshold, gnn_assign
+from seawatch.tracking.config import FusionConfig
+from seawatch.tracking.costs import small_inverse
+from seawatch.tracking.models import ConstantVelocity
+from seawatch.types import Obstacle
+
+__all__ = ["FusedObstacle", "TrackFusion", "covariance_intersection", "rts_smooth"]
+
+
+def covariance_intersection(xs: np.ndarray, Ps: np.ndarray, weights=None):
+    """Fuse ``(n, d)`` estimates with ``(n, d, d)`` covariances by covariance intersection."""
+    xs = np.asarray(xs, dtype=np.float64)
+    Ps = np.asarray(Ps, dtype=np.float64)
+    if len(xs) == 1:
+        return xs[0].copy(), Ps[0].copy()
+    if weights is None:
+        inv_tr = 1.0 / np.trace(Ps, axis1=1, axis2=2)
+        weights = inv_tr / inv_tr.sum()
+    infos = np.linalg.inv(Ps)
+    info = np.einsum("i,ijk->jk", weights, infos)
+    P = np.linalg.inv(info)
+    x = P @ np.einsum("i,ijk,ik->j", weights, infos, xs)
+    return x, 0.5 * (P + P.T)
+
+
+def rts_smooth(xs, Ps, xps, Pps, Fs):
+    """Rauch-Tung-Striebel smoother. ``xs, Ps``: filtered; ``xps, Pps``: predicted (prior) at
+    each step; ``Fs[k]``: transition from step k-1 to k. Returns smoothed ``xs, Ps``."""
+    xs_s, Ps_s = [np.array(x) for x in xs], [np.array(P) for P in Ps]
+    for k in range(len(xs) - 2, -1, -1):
+        C = Ps[k] @ Fs[k + 1].T @ np.linalg.inv(Pps[k + 1])
+        xs_s[k] = xs[k] + C @ (xs_s[k + 1] - xps[k + 1])
+        Ps_s[k] = Ps[k] + C @ (Ps_s[k + 1] - Pps[k + 1]) @ C.T
+    return xs_s, Ps_s
+
+
+@dataclass
+class FusedObstacle:
+    obstacle_id: int
+    sources: dict = field(default_factory=dict)  # sensor -> track id
+    x: np.ndarray = field(default_factory=lambda: np.zeros(4))
+    P: np.ndarray = field(default_factory=lambda: np.eye(4))
+    stamp_ns: int = 0
+    label_best: dict = field(default_factory=dict)
+    size: np.ndarray | None = None
+    velocity_source: str | None = None
+    source_updates: dict = field(default_factory=dict)  # sensor -> last update ns fed
+    history: list = field(default_factory=list)  # (stamp, x, P, x_prior, P_prior, F)
+    sensors_ever: set = field(default_factory=set)
+
+    @property
+    def label(self) -> tuple[str, float]:
+        if not self.label_best:
+            return "obstacle", 1.0
+        label = max(self.label_best, key=self.label_best.get)
+        return label, self.label_best[label]
+
+
+class TrackFusion:
+    """Fuses the confirmed tracks of several :class:`~seawatch.tracking.tracker.Tracker`."""
+
+    def __init__(
+        self,
+        config: FusionConfig | None = None,
+        position_sensors: set[str] | None = None,
+        process_noise_mps2: float = 0.5,
+        frame_id: str = "map",
+    ):
+        self.config = config or FusionConfig()
+        self.position_sensors = set(position_sensors or ())
+        self.motion = ConstantVelocity(process_noise_mps2)
+        self.obstacles: list[FusedObstacle] = []
+        self._ids = itertools.count(1)
+        self.frame_id = frame_id
+        self._gate = chi2_gate_threshold(self.config.gate_probability, 2)
+
+    def _initiating(self, sensor: str) -> bool:
+        if self.config.initiating_sensors is not None:
+            return sensor in self.config.initiating_sensors
+        return sensor in self.position_sensors
+
+    def update(self, stamp_ns: int, sensor_tracks: dict) -> list[FusedObstacle]:
+        """``sensor_tracks``: sensor -> ``[(TrackState, x, P)]`` predicted to ``stamp_ns``
+        (as :meth:`Tracker.predicted` returns). Returns the reported fused obstacles."""
+        max_age = int(self.config.max_track_age_s * 1e9)
+        live: dict[str, dict[int, tuple]] = {}
+        for sensor, items in sensor_tracks.items():
+            live[sensor] = {
+                t.track_id: (t, x, P)
+                for t, x, P in items
+                if t.last_update_ns and stamp_ns - max(t.last_update_ns.values()) <= max_age
+            }
+        # 1. keep live bindings, drop obstacles without sources
+        bound: set[tuple[str, int]] = set()
+        kept = []
+        for ob in self.obstacles:
+            ob.sources = {s: i for s, i in ob.sources.items() if i in live.get(s, {})}
+            if ob.sources:
+                kept.append(ob)
+                bound.update(ob.sources.items())
+        self.obstacles = kept
+        for ob in self.obstacles:
+            self._fuse(ob, stamp_ns, live)
+        # 2-3. bind unbound tracks, sensor by sensor; position sensors first
+        order = sorted(live, key=lambda s: (s not in self.position_sensors, s))
+        for sensor in order:
+            free = [tid for tid in live[sensor] if (sensor, tid) not in bound]
+            if not free:
+                continue
+            candidates = [ob for ob in self.obstacles if sensor not in ob.sources]
+            pairs = []
+            if candidates:
+                tx = np.stack([live[sensor][i][1][:2] for i in free])
+                tP = np.stack([live[sensor][i][2][:2, :2] for i in free])
+                ox = np.stack([ob.x[:2] for ob in candidates])
+                oP = np.stack([ob.P[:2, :2] for ob in candidates])
+                d = tx[:, None] - ox[None]
+                inv, _ = small_inverse(tP[:, None] + oP[None])
+                m2 = np.einsum("...i,...ij,...j->...", d, inv, d)
+                feasible = m2 <= self._gate
+                if sensor in self.position_sensors:
+                    feasible &= np.linalg.norm(d, axis=-1) <= self.config.max_distance_m
+                pairs = gnn_assign(m2, feasible)
+            for a, b in pairs:
+                ob = candidates[b]
+                ob.sources[sensor] = free[a]
+                bound.add((sensor, free[a]))
+                self._fuse(ob, stamp_ns, live)
+            taken = {a for a, _ in pairs}
+            if self._initiating(sensor):
+                for a, tid in enumerate(free):
+                    if a in taken:
+                        continue
+                    ob = FusedObstacle(next(self._ids), {sensor: tid})
+                    bound.add((sensor, tid))
+                    self._fuse(ob, stamp_ns, live)
+                    self.obstacles.append(ob)
+        return self.reported()
+
+    def reported(self) -> list[FusedObstacle]:
+        return [ob for ob in self.obstacles if len(ob.sensors_ever) >= self.config.min_sources]
+
+    def _fuse(self, ob: FusedObstacle, stamp_ns: int, live) -> None:
+        items = [(s, live[s][i]) for s, i in ob.sources.items()]
+        xs = np.stack([x for _, (_, x, _) in items])
+        Ps = np.stack([P for _, (_, _, P) in items])
+        if self.config.method == "covariance_intersection" or not ob.history:
+            x, P = covariance_intersection(xs, Ps)
+            prior = (x, P, np.eye(4))
+        else:
+            dt = max((stamp_ns - ob.stamp_ns) * 1e-9, 0.0)
+            F, Q = self.motion.transition(np.array([dt]))
+            xp, Pp = F[0] @ ob.x, F[0] @ ob.P @ F[0].T + Q[0]
+            x, P = xp, Pp
+            n = len(items)
+            H = np.hstack([np.eye(2), np.zeros((2, 2))])
+            for s, (t, tx, tP) in items:
+                last = max(t.last_update_ns.values())
+                if ob.source_updates.get(s) == (t.track_id, last):
+                    continue  # no new information from this track since the last fusion
+                ob.source_updates[s] = (t.track_id, last)
+                R = n * tP[:2, :2]
+                S = H @ P @ H.T + R
+                K = P @ H.T @ np.linalg.inv(S)
+                x = x + K @ (tx[:2] - H @ x)
+                P = (np.eye(4) - K @ H) @ P
+                P = 0.5 * (P + P.T)
+            prior = (xp, Pp, F[0])
+        # velocity from the most certain source
+        best = min(items, key=lambda it: np.trace(it[1][2][2:, 2:]))
+        if self.config.method == "covariance_intersection":
+            x = x.copy()
+            x[2:] = best[1][1][2:]
+        ob.velocity_source = best[0]
+        ob.x, ob.P, ob.stamp_ns = x, P, stamp_ns
+        ob.history.append((stamp_ns, x, P, *prior))
+        horizon = stamp_ns - int(self.config.smoother_interval_s * 1e9)
+        while ob.history and ob.history[0][0] < horizon:
+            ob.history.pop(0)
+        for s, (t, _, _) in items:
+            ob.sensors_ever.add(s)
+            for label, p in t.label_best.items():
+                ob.label_best[label] = max(ob.label_best.get(label, 0.0), p)
+            if t.size is not None:
+                ob.size = t.size if ob.size is None else np.maximum(ob.size, t.size)
+
+    def smoothed(self, obstacle_id: int):
+        """Fixed-interval (RTS) smoothed ``[(stamp_ns, x, P)]`` over the last interval."""
+        ob = next(o for o in self.obstacles if o.obstacle_id == obstacle_id)
+        if not ob.history:
+            return []
+        stamps, xs, Ps, xps, Pps, Fs = zip(*ob.history, strict=True)
+        xs_s, Ps_s = rts_smooth(xs, Ps, xps, Pps, Fs)
+        return list(zip(stamps, xs_s, Ps_s, strict=True))
+
+    def to_obstacles(self, stamp_ns: int | None = None) -> list[Obstacle]:
+        """The reported obstacles as :class:`seawatch.types.Obstacle` (Table I fields)."""
+        out = []
+        for ob in self.reported():
+            label, prob = ob.label
+            pos_cov = np.eye(3) * 1e-6
+            pos_cov[:2, :2] = ob.P[:2, :2]
+            vel_cov = np.eye(3) * 1e-6
+            vel_cov[:2, :2] = ob.P[2:, 2:]
+            size = ob.size if ob.size is not None else np.zeros(3)
+            out.append(
+                Obstacle(
+                    stamp_ns=int(stamp_ns if stamp_ns is not None else ob.stamp_ns),
+                    sensor="fused",
+                    frame_id=self.frame_id,
+                    obstacle_id=ob.obstacle_id,
+                    label=label,
+                    label_probability=float(np.clip(prob, 0, 1)),
+                    position=np.array([ob.x[0], ob.x[1], 0.0]),
+                    position_covariance=0.5 * (pos_cov + pos_cov.T),
+                    velocity=np.array([ob.x[2], ob.x[3], 0.0]),
+                    velocity_covariance=0.5 * (vel_cov + vel_cov.T),
+                    size=size,
+                    orientation=float(np.arctan2(ob.x[3], ob.x[2])),
+                    area_m2=float(size[0] * size[1]),
+                    source_tracks=dict(ob.sources),
+                )
+            )
+        return out

@@ -1,0 +1,81 @@
+"""JSON obstacle report, NMEA TTM/TLL with correct checksums, UDP sending and receiving."""
+
+import json
+import socket
+
+import numpy as np
+import pynmea2
+
+from seawatch.geometry.geodesy import LocalTangentPlane
+from seawatch.io.nmea import nmea_checksum, tll_sentence, ttm_sentence
+from seawatch.io.report import UdpReportSender, cpa_tcpa, obstacle_report, report_nmea
+from seawatch.types import Obstacle
+
+STAMP = 1_620_114_891_623_094_784
+
+
+def _obstacle():
+    return Obstacle(
+        stamp_ns=STAMP, sensor="fused", frame_id="map", obstacle_id=7, label="boat",
+        label_probability=0.9, position=np.array([100.0, 0.0, 0.0]),
+        position_covariance=np.eye(3), velocity=np.array([-2.0, 0.0, 0.0]),
+        velocity_covariance=np.eye(3) * 0.1, size=np.array([10.0, 3.0, 2.0]),
+        hull_2d=np.array([[95.0, -1.5], [105.0, -1.5], [105.0, 1.5]]), area_m2=30.0,
+        source_tracks={"lidar": 3},
+    )
+
+
+def test_cpa_tcpa():
+    cpa, tcpa = cpa_tcpa([100, 10], [-2, 0])
+    assert np.isclose(cpa, 10) and np.isclose(tcpa, 50)
+    cpa, tcpa = cpa_tcpa([100, 0], [2, 0])  # receding
+    assert tcpa == 0 and np.isclose(cpa, 100)
+
+
+def test_sentences_parse_with_valid_checksum():
+    s = ttm_sentence(7, 1852.0, np.pi / 2, 1852 / 3600 * 10, np.pi, 926.0, 120.0, STAMP, "boat")
+    msg = pynmea2.parse(s, check=True)
+    assert msg.sentence_type == "TTM"
+    assert float(msg.distance) == 1.0 and float(msg.bearing) == 90.0
+    assert float(msg.speed) == 10.0 and float(msg.time_cpa) == 2.0
+    body, checksum = s[1:].split("*")
+    assert checksum == nmea_checksum(body)
+    t = pynmea2.parse(tll_sentence(7, 63.4389, 10.399, STAMP, "boat"), check=True)
+    assert np.isclose(t.latitude, 63.4389, atol=1e-5) and np.isclose(t.longitude, 10.399, atol=1e-5)
+
+
+def test_report_has_every_table_one_field():
+    plane = LocalTangentPlane(63.4389029083, 10.39908278, 39.923)
+    rep = obstacle_report([_obstacle()], STAMP, "map", plane)
+    assert rep["schema"] == "seawatch.obstacle_report" and rep["version"] == 1
+    ob = rep["obstacles"][0]
+    for key in ("id", "stamp_ns", "label", "label_probability", "position", "position_covariance",
+                "orientation_rad", "size_m", "velocity", "velocity_covariance", "hull_2d", "area_m2",
+                "latitude_deg", "longitude_deg", "course_over_ground_rad", "speed_over_ground_mps",
+                "cpa_m", "tcpa_s"):
+        assert key in ob
+    assert np.isclose(ob["course_over_ground_rad"], 1.5 * np.pi)  # moving west
+    assert np.isclose(ob["tcpa_s"], 50.0)
+    assert ob["longitude_deg"] > 10.39908278
+    assert len(report_nmea(rep)) == 2
+
+
+def test_udp_send_receive_and_bad_peer_does_not_stop_output():
+    rx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    rx.bind(("127.0.0.1", 0))
+    rx.settimeout(2.0)
+    port = rx.getsockname()[1]
+    plane = LocalTangentPlane(63.4389029083, 10.39908278, 39.923)
+    rep = obstacle_report([_obstacle()], STAMP, "map", plane)
+    # a peer that is not listening (refused) before the good one: sending must go on
+    bad = UdpReportSender("127.0.0.1", 1)
+    for _ in range(3):
+        bad.send(rep)
+    bad.close()
+    with UdpReportSender("127.0.0.1", port) as tx:
+        tx.send(rep)
+        got = [rx.recv(65536) for _ in range(3)]
+    rx.close()
+    assert json.loads(got[0])["obstacles"][0]["id"] == 7
+    types = [pynmea2.parse(g.decode().strip(), check=True).sentence_type for g in got[1:]]
+    assert types == ["TTM", "TLL"]

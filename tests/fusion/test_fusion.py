@@ -94,3 +94,31 @@ def test_camera_lidar_box_fusion_takes_class_from_camera_range_from_lidar():
     assert by_label["boat"].lidar_index == 0 and by_label["buoy"].lidar_index == 1
     assert np.isclose(by_label["boat"].range_m, np.hypot(20, 5))
     assert by_label["boat"].bearing_rad > 0
+
+
+def test_camera_track_confirms_but_does_not_move_the_fused_position():
+    fusion = TrackFusion(FusionConfig(min_sources=2), position_sensors={"lidar", "radar"})
+    radar = _track(1, "radar", [0, 0, 0, 0], np.eye(4) * 4.0)
+    cam = _track(5, "eo", [8, 0, 0, 0], np.diag([400.0, 4.0, 1.0, 1.0]), label="boat", p=0.7)
+    obs = fusion.update(0, {"radar": [(radar, radar.x, radar.P)]})
+    assert obs == []  # radar alone: not yet reported (min_sources=2)
+    obs = fusion.update(0, {"radar": [(radar, radar.x, radar.P)], "eo": [(cam, cam.x, cam.P)]})
+    assert len(obs) == 1 and set(obs[0].sources) == {"radar", "eo"}
+    assert np.allclose(obs[0].x[:2], [0, 0])  # position from the ranging sensor only
+    assert obs[0].label == ("boat", 0.7)
+    # the camera alone cannot keep an obstacle alive
+    assert fusion.update(S, {"eo": [(cam, cam.x, cam.P)]}) == []
+
+
+def test_merge_of_an_extended_target_split_into_two_obstacles():
+    cfg = FusionConfig(merge_distance_m=35.0, max_distance_m=10.0)
+    fusion = TrackFusion(cfg, position_sensors={"lidar", "radar"})
+    P = np.eye(4)
+    lidar = _track(1, "lidar", [0, 0, 2, 0], P)   # bow
+    radar = _track(2, "radar", [25, 0, 2, 0], P)  # stern of a 31 m ship, same velocity
+    other = _track(3, "radar", [0, 30, -2, 0], P)  # close but moving the other way
+    items = {"lidar": [(lidar, lidar.x, P)], "radar": [(radar, radar.x, P), (other, other.x, P)]}
+    obs = fusion.update(0, items)
+    assert len(obs) == 2
+    merged = [o for o in obs if set(o.sources) == {"lidar", "radar"}]
+    assert len(merged) == 1 and merged[0].sources["radar"] == 2

@@ -79,3 +79,35 @@ def test_udp_send_receive_and_bad_peer_does_not_stop_output():
     assert json.loads(got[0])["obstacles"][0]["id"] == 7
     types = [pynmea2.parse(g.decode().strip(), check=True).sentence_type for g in got[1:]]
     assert types == ["TTM", "TLL"]
+
+
+def test_malformed_udp_peer_never_stops_the_output():
+    """A real receiver takes one datagram and closes its socket, so the port becomes
+    unreachable (ICMP port-unreachable -> ConnectionRefusedError on the next send of a
+    connected UDP socket on Linux); a second peer sends garbage to the sender's own socket.
+    The sender must keep sending every report and count the errors, never raise."""
+    plane = LocalTangentPlane(63.4389029083, 10.39908278, 39.923)
+    rep = obstacle_report([_obstacle()], STAMP, "map", plane)
+    rx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    rx.bind(("127.0.0.1", 0))
+    rx.settimeout(2.0)
+    address = rx.getsockname()
+    garbage = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    with UdpReportSender(*address) as tx:
+        # connect: the kernel then reports the ICMP error of the closed port to this socket
+        tx._socket.connect(address)
+        tx.send(rep)
+        first = rx.recv(65536)
+        rx.close()  # the receiver goes away after one datagram
+        garbage.sendto(b"\xff\x00 not a report \x00" * 50, tx._socket.getsockname())
+        sent_before = tx.sent
+        attempts = 0
+        for _ in range(20):
+            tx.send(rep)  # must not raise
+            attempts += 1 + len(report_nmea(rep))
+        assert tx.errors > 0  # refused sends were counted ...
+        assert "ConnectionRefusedError" in (tx.last_error or "")
+        assert tx.sent + tx.errors == sent_before + attempts  # ... and every send was tried
+        assert tx.sent > sent_before  # the sender kept sending between refusals
+    garbage.close()
+    assert json.loads(first)["obstacles"][0]["id"] == 7

@@ -33,13 +33,14 @@ from pathlib import Path
 
 import numpy as np
 
-from seawatch.tracking.config import SensorModelConfig, TrackerConfig
+from seawatch.tracking.config import FusionConfig, SensorModelConfig, TrackerConfig
 from seawatch.tracking.tracker import Scan
 
 __all__ = [
     "AUTOFERRY_SENSORS",
     "AutoferryScenario",
     "TargetTruth",
+    "autoferry_fusion_config",
     "autoferry_tracker_config",
     "list_scenarios",
     "load_scenario",
@@ -176,3 +177,14 @@ def autoferry_tracker_config(sensors: list[str]) -> TrackerConfig:
         delete_after_s=8.0,
         max_position_sigma_m=80.0,
     )
+
+
+def autoferry_fusion_config() -> FusionConfig:
+    """Phase-two settings for the milliAmpere data (chosen once for all scenarios, see
+    docs/tracking.md): an obstacle is reported once two sensors have supported it (radar has
+    detection precision 0.30-0.64 on this data, land returns; a camera track binding to a
+    ranging sensor's obstacle is the cheapest confirmation); camera tracks confirm and label
+    but do not move the fused position, and obstacles live only while lidar or radar supports
+    them. Merging of nearby obstacles stays off (it merges the side-by-side targets of
+    scenario 4)."""
+    return FusionConfig(min_sources=2, merge_distance_m=0.0)

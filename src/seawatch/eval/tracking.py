@@ -1,5 +1,5 @@
 """Tracking evaluation on the Autoferry dataset: every sensor alone, phase-two fusion,
-single-stage multi-sensor tracking (and, in ``stonesoup_baseline``, a Stone Soup GNN).
+single-stage multi-sensor tracking (and, in :mod:`seawatch.eval.stonesoup_peer`, a Stone Soup GNN).
 
 Scoring (module :mod:`seawatch.eval.metrics`) happens at every distinct ground-truth time; the
 trackers' confirmed tracks (or the fused obstacles) are predicted from their last update to
@@ -17,6 +17,7 @@ import numpy as np
 from seawatch.datasets.autoferry import (
     POSITION_SENSORS,
     AutoferryScenario,
+    autoferry_fusion_config,
     autoferry_tracker_config,
     list_scenarios,
     load_scenario,
@@ -61,7 +62,7 @@ def _estimator(scenario, sensors, mode, fusion_config):
         return process, estimates
     if mode == "phase_two":
         trackers = {s: Tracker(autoferry_tracker_config([s]), name=s) for s in sensors}
-        fusion = TrackFusion(fusion_config or FusionConfig(), POSITION_SENSORS & set(sensors))
+        fusion = TrackFusion(fusion_config or autoferry_fusion_config(), POSITION_SENSORS & set(sensors))
 
         def process(scan):
             trackers[scan.sensor].update(scan)
@@ -72,7 +73,7 @@ def _estimator(scenario, sensors, mode, fusion_config):
 
         return process, estimates
     if mode == "stonesoup":
-        from seawatch.eval.stonesoup_baseline import StoneSoupGNN
+        from seawatch.eval.stonesoup_peer import StoneSoupGNN
 
         tracker = StoneSoupGNN(autoferry_tracker_config(sensors))
         return tracker.process, tracker.estimates

@@ -9,6 +9,8 @@ pairs as many tracks as possible; every returned pair is feasible.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 from scipy.stats import chi2
@@ -16,6 +18,7 @@ from scipy.stats import chi2
 __all__ = ["chi2_gate_threshold", "gate", "gnn_assign"]
 
 
+@lru_cache(maxsize=64)
 def chi2_gate_threshold(probability: float, dim: int) -> float:
     """Squared-Mahalanobis threshold that keeps ``probability`` of true measurements."""
     return float(chi2.ppf(probability, dim))
@@ -32,11 +35,25 @@ def gate(mahalanobis_sq: np.ndarray, threshold: float, cost=None, max_cost=None)
 
 
 def gnn_assign(cost: np.ndarray, feasible: np.ndarray) -> list[tuple[int, int]]:
-    """Hungarian assignment on ``cost`` restricted to ``feasible`` pairs -> ``[(track, det)]``."""
+    """Hungarian assignment on ``cost`` restricted to ``feasible`` pairs -> ``[(track, det)]``.
+
+    A pair whose track and detection have no other feasible partner is an isolated component
+    of the gating graph and is assigned directly (exact, and most pairs of a sparse scene);
+    the rest goes to the Hungarian solver.
+    """
     if cost.size == 0 or not feasible.any():
         return []
-    rows = np.flatnonzero(feasible.any(axis=1))
-    cols = np.flatnonzero(feasible.any(axis=0))
+    row_n = feasible.sum(axis=1)
+    col_n = feasible.sum(axis=0)
+    single = feasible & (row_n == 1)[:, None] & (col_n == 1)[None, :]
+    r0, c0 = np.nonzero(single)
+    pairs = list(zip(r0.tolist(), c0.tolist(), strict=True))
+    rest_rows = (row_n > 0) & ~single.any(axis=1)
+    if not rest_rows.any():
+        return pairs
+    rest_cols = (col_n > 0) & ~single.any(axis=0)
+    rows = np.flatnonzero(rest_rows)
+    cols = np.flatnonzero(rest_cols)
     sub_cost = cost[np.ix_(rows, cols)]
     sub_feasible = feasible[np.ix_(rows, cols)]
     finite = sub_cost[sub_feasible]
@@ -46,4 +63,5 @@ def gnn_assign(cost: np.ndarray, feasible: np.ndarray) -> list[tuple[int, int]]:
     work = np.where(sub_feasible, sub_cost, big)
     r, c = linear_sum_assignment(work)
     keep = sub_feasible[r, c]
-    return list(zip(rows[r[keep]].tolist(), cols[c[keep]].tolist(), strict=True))
+    pairs.extend(zip(rows[r[keep]].tolist(), cols[c[keep]].tolist(), strict=True))
+    return pairs

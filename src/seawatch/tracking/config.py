@@ -127,6 +127,26 @@ class FusionConfig(_Model):
         None, description="sensors whose tracks may start a fused obstacle (None: position ones)"
     )
     min_sources: int = Field(1, ge=1, description="sensors needed before an obstacle is reported")
+    trusted_sensors: list[str] = Field(
+        default_factory=list,
+        description="sensors whose confirmed track alone suffices to report an obstacle, "
+        "whatever min_sources (high-precision sensors, e.g. a lidar)",
+    )
+    bearing_tracks_position: bool = Field(
+        False,
+        description="tracks of non-ranging (bearing-only) sensors enter the fused position; "
+        "False: they only confirm and label an obstacle, and an obstacle lives only while a "
+        "ranging (position) sensor's track supports it",
+    )
+    merge_distance_m: NonNegativeFloat = Field(
+        0.0,
+        description="fused obstacles with disjoint sensors closer than this (and moving alike, "
+        "merge_speed_mps) are merged: one large target seen by lidar and radar at different "
+        "points of its hull; set about the length of the largest target; 0 disables",
+    )
+    merge_speed_mps: PositiveFloat = Field(
+        2.0, description="largest velocity difference of two obstacles that may be merged"
+    )
 
 
 def tracker_config_from_dict(data, source: str = "tracker") -> TrackerConfig:

@@ -54,21 +54,45 @@ def small_inverse(S: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _quad(d: np.ndarray, inv: np.ndarray) -> np.ndarray:
+    m = d.shape[-1]
+    if m == 1:
+        return d[..., 0] * d[..., 0] * inv[..., 0, 0]
+    if m == 2:
+        d0, d1 = d[..., 0], d[..., 1]
+        return (
+            d0 * d0 * inv[..., 0, 0]
+            + d0 * d1 * (inv[..., 0, 1] + inv[..., 1, 0])
+            + d1 * d1 * inv[..., 1, 1]
+        )
     return np.einsum("...i,...ij,...j->...", d, inv, d)
 
 
 def mahalanobis_squared(d, S_t, R):
+    """``d^T (S_t + R)^-1 d`` for every pair; closed form (no inverse built) for m <= 2."""
+    m = d.shape[-1]
+    if m == 1:
+        return d[..., 0] ** 2 / (S_t[:, None, 0, 0] + R[None, :, 0, 0])
+    if m == 2:
+        a = S_t[:, None, 0, 0] + R[None, :, 0, 0]
+        b = 0.5 * (S_t[:, None, 0, 1] + R[None, :, 0, 1] + S_t[:, None, 1, 0] + R[None, :, 1, 0])
+        c = S_t[:, None, 1, 1] + R[None, :, 1, 1]
+        d0, d1 = d[..., 0], d[..., 1]
+        return (c * d0 * d0 - 2.0 * b * d0 * d1 + a * d1 * d1) / (a * c - b * b)
     S = S_t[:, None] + R[None]
     inv, _ = small_inverse(S)
     return _quad(d, inv)
 
 
 def euclidean_cost(d, S_t, R, **_):
+    if d.shape[-1] == 2:
+        return np.hypot(d[..., 0], d[..., 1])
     return np.sqrt(np.sum(d * d, axis=-1))
 
 
-def mahalanobis_cost(d, S_t, R, **_):
-    return np.sqrt(np.maximum(mahalanobis_squared(d, S_t, R), 0.0))
+def mahalanobis_cost(d, S_t, R, *, m2=None, **_):
+    """``m2``: the squared distance if already computed (the gate computes it anyway)."""
+    m2 = mahalanobis_squared(d, S_t, R) if m2 is None else m2
+    return np.sqrt(np.maximum(m2, 0.0))
 
 
 def bhattacharyya_cost(d, S_t, R, **_):

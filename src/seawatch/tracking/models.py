@@ -84,7 +84,11 @@ class MeasurementModel:
         raise NotImplementedError
 
     def residual(self, z: np.ndarray, z_hat: np.ndarray) -> np.ndarray:
-        d = z - z_hat
+        # Computed component-major (each component a contiguous (n, k) plane, much faster for
+        # broadcast pairs than an inner axis of length m) and returned as a (..., m) view.
+        d = np.moveaxis(np.moveaxis(z, -1, 0) - np.moveaxis(z_hat, -1, 0), 0, -1)
+        if not any(self.angular):
+            return d
         for i, ang in enumerate(self.angular):
             if ang:
                 d[..., i] = wrap_angle(d[..., i])

@@ -129,7 +129,7 @@ class TrackFusion:
         kept = []
         for ob in self.obstacles:
             ob.sources = {s: i for s, i in ob.sources.items() if i in live.get(s, {})}
-            if ob.sources:
+            if ob.sources and (not self._ranging_required or self._ranging(ob)):
                 kept.append(ob)
                 bound.update(ob.sources.items())
         self.obstacles = kept
@@ -169,13 +169,60 @@ class TrackFusion:
                     bound.add((sensor, tid))
                     self._fuse(ob, stamp_ns, live)
                     self.obstacles.append(ob)
+        if self.config.merge_distance_m > 0:
+            self._merge(stamp_ns, live)
         return self.reported()
 
+    @property
+    def _ranging_required(self) -> bool:
+        return bool(self.position_sensors) and not self.config.bearing_tracks_position
+
+    def _ranging(self, ob: FusedObstacle) -> list[str]:
+        return [s for s in ob.sources if s in self.position_sensors]
+
+    def _merge(self, stamp_ns: int, live) -> None:
+        """Merge obstacles with disjoint sensors that lie within ``merge_distance_m`` and move
+        alike (an extended target split into two obstacles); the older obstacle survives."""
+        cfg = self.config
+        changed = True
+        while changed:
+            changed = False
+            obs = self.obstacles
+            if len(obs) < 2:
+                return
+            X = np.stack([o.x for o in obs])
+            dist = np.linalg.norm(X[:, None, :2] - X[None, :, :2], axis=-1)
+            dvel = np.linalg.norm(X[:, None, 2:] - X[None, :, 2:], axis=-1)
+            cand = (dist < cfg.merge_distance_m) & (dvel < cfg.merge_speed_mps)
+            np.fill_diagonal(cand, False)
+            for i, j in sorted(zip(*np.nonzero(np.triu(cand)), strict=True), key=lambda p: dist[p]):
+                a, b = obs[i], obs[j]
+                if set(a.sources) & set(b.sources):
+                    continue
+                keep, drop = (a, b) if a.obstacle_id < b.obstacle_id else (b, a)
+                keep.sources.update(drop.sources)
+                keep.sensors_ever |= drop.sensors_ever
+                for label, p in drop.label_best.items():
+                    keep.label_best[label] = max(keep.label_best.get(label, 0.0), p)
+                self.obstacles = [o for o in obs if o is not drop]
+                self._fuse(keep, stamp_ns, live)
+                changed = True
+                break
+
     def reported(self) -> list[FusedObstacle]:
-        return [ob for ob in self.obstacles if len(ob.sensors_ever) >= self.config.min_sources]
+        trusted = set(self.config.trusted_sensors)
+        return [
+            ob
+            for ob in self.obstacles
+            if len(ob.sensors_ever) >= self.config.min_sources or trusted & set(ob.sources)
+        ]
 
     def _fuse(self, ob: FusedObstacle, stamp_ns: int, live) -> None:
-        items = [(s, live[s][i]) for s, i in ob.sources.items()]
+        all_items = [(s, live[s][i]) for s, i in ob.sources.items()]
+        items = all_items
+        if not self.config.bearing_tracks_position:
+            ranging = [it for it in all_items if it[0] in self.position_sensors]
+            items = ranging or all_items
         xs = np.stack([x for _, (_, x, _) in items])
         Ps = np.stack([P for _, (_, _, P) in items])
         if self.config.method == "covariance_intersection" or not ob.history:
@@ -211,7 +258,7 @@ class TrackFusion:
         horizon = stamp_ns - int(self.config.smoother_interval_s * 1e9)
         while ob.history and ob.history[0][0] < horizon:
             ob.history.pop(0)
-        for s, (t, _, _) in items:
+        for s, (t, _, _) in all_items:
             ob.sensors_ever.add(s)
             for label, p in t.label_best.items():
                 ob.label_best[label] = max(ob.label_best.get(label, 0.0), p)

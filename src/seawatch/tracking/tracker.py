@@ -167,6 +167,7 @@ class TrackState:
     last_update_ns: dict = field(default_factory=dict)
     label_best: dict = field(default_factory=dict)
     size: np.ndarray | None = None
+    last_hit_ns: int | None = None  # latest update by any sensor
 
     @property
     def label(self) -> tuple[str, float]:
@@ -204,11 +205,15 @@ class MissOrCovarianceDeleter:
         self.max_age_ns = int(max_age_s * 1e9)
         self.max_var = max_sigma_m**2
 
-    def should_delete(self, track: TrackState, now_ns: int) -> bool:
+    def stale(self, track: TrackState, now_ns: int) -> bool:
+        """Too many consecutive misses or too long without an update."""
         if track.misses >= self.misses:
             return True
-        last = max(track.last_update_ns.values()) if track.last_update_ns else track.stamp_ns
-        if now_ns - last > self.max_age_ns:
+        last = track.last_hit_ns if track.last_hit_ns is not None else track.stamp_ns
+        return now_ns - last > self.max_age_ns
+
+    def should_delete(self, track: TrackState, now_ns: int) -> bool:
+        if self.stale(track, now_ns):
             return True
         return bool(np.linalg.eigvalsh(track.P[:2, :2])[-1] > self.max_var)
 
@@ -285,72 +290,91 @@ class Tracker:
         now = scan.stamp_ns
 
         tracks = self.tracks
-        assigned_tracks: set[int] = set()
-        assigned_dets: set[int] = set()
-        if tracks:
+        n = len(tracks)
+        nz = len(z)
+        hit = np.zeros(n, dtype=bool)
+        assigned_dets = np.zeros(nz, dtype=bool)
+        covered = np.zeros(nz, dtype=bool)
+        P = None
+        if n:
+            # Batched over tracks: stack once, predict/gate/update as arrays, write back once.
             X = np.stack([t.x for t in tracks])
             P = np.stack([t.P for t in tracks])
-            dt = np.array([(now - t.stamp_ns) * 1e-9 for t in tracks])
-            dt = np.clip(dt, 0.0, self.config.max_dt_s)
+            stamps = np.fromiter((t.stamp_ns for t in tracks), dtype=np.int64, count=n)
+            dt = np.clip((now - stamps) * 1e-9, 0.0, self.config.max_dt_s)
             X, P = self.motion.predict(X, P, dt)
-            for t, x, p in zip(tracks, X, P, strict=True):
-                t.x, t.P, t.stamp_ns = x, p, now
-            if len(z):
+            if nz:
                 z_hat, H = model.predict(X, scan.origin)
                 S_t = H @ P @ np.transpose(H, (0, 2, 1))
                 d = model.residual(z[None, :, :], z_hat[:, None, :])
                 m2 = mahalanobis_squared(d, S_t, R)
-                rng = np.linalg.norm(X[:, :2] - scan.origin[None], axis=1)
-                cost = COSTS[cfg.cost](d, S_t, R, predicted_range_m=rng, angular=model.angular)
+                if cfg.cost == "mahalanobis":
+                    cost = np.sqrt(np.maximum(m2, 0.0))
+                else:
+                    rng = np.linalg.norm(X[:, :2] - scan.origin[None], axis=1)
+                    cost = COSTS[cfg.cost](d, S_t, R, predicted_range_m=rng, angular=model.angular)
                 feasible = gate(
                     m2, chi2_gate_threshold(cfg.gate_probability, model.dim), cost, cfg.gate_max_cost
                 )
                 pairs = gnn_assign(cost, feasible)
                 if pairs:
-                    ti = np.array([p[0] for p in pairs])
-                    di = np.array([p[1] for p in pairs])
-                    xn, Pn = kalman_update(X[ti], P[ti], d[ti, di], H[ti], R[di])
-                    for k, (a, b) in enumerate(pairs):
-                        self._hit(tracks[a], xn[k], Pn[k], scan, idx[b], now)
-                    assigned_tracks = set(ti.tolist())
-                    assigned_dets = set(di.tolist())
+                    ti = np.fromiter((p[0] for p in pairs), dtype=np.intp, count=len(pairs))
+                    di = np.fromiter((p[1] for p in pairs), dtype=np.intp, count=len(pairs))
+                    X[ti], P[ti] = kalman_update(X[ti], P[ti], d[ti, di], H[ti], R[di])
+                    hit[ti] = True
+                    assigned_dets[di] = True
+                    for a, b in pairs:
+                        self._hit(tracks[a], scan, int(idx[b]), now)
                 # Detections inside a confirmed track's gate do not start new tracks: an extended
                 # target (a 31 m vessel) returns several detections per scan.
-                covered = (feasible & np.array([t.status == "confirmed" for t in tracks])[:, None]).any(0)
-            else:
-                covered = np.zeros(0, dtype=bool)
+                confirmed = np.fromiter(
+                    (t.status == "confirmed" for t in tracks), dtype=bool, count=n
+                )
+                covered = (feasible & confirmed[:, None]).any(0)
+            sensor = scan.sensor
             for i, t in enumerate(tracks):
-                if i not in assigned_tracks and (scan.sensor in t.sensors_seen or t.status == "tentative"):
+                t.x, t.P, t.stamp_ns = X[i], P[i], now
+                if not hit[i] and (sensor in t.sensors_seen or t.status == "tentative"):
                     t.misses += 1
                     t.updates += 1
                     t.history.append(False)
-        else:
-            covered = np.zeros(len(z), dtype=bool)
 
         if cfg.can_initiate:
-            for j in range(len(z)):
-                if j in assigned_dets or covered[j]:
-                    continue
+            for j in np.flatnonzero(~(assigned_dets | covered)):
                 self._initiate(z[j], R[j], scan, cfg, model, idx[j], now)
 
+        # Review and delete, batched: the largest position variance in closed form (2x2).
+        too_wide = np.zeros(0, dtype=bool)
+        if P is not None:
+            a, b, c = P[:, 0, 0], P[:, 0, 1], P[:, 1, 1]
+            lam = 0.5 * (a + c) + np.sqrt(0.25 * (a - c) ** 2 + b * b)
+            too_wide = lam > self.deleter.max_var
         survivors = []
-        for t in self.tracks:
-            t.status = self.initiator.review(t)
-            if t.status == "deleted" or self.deleter.should_delete(t, now):
+        review = self.initiator.review
+        for i, t in enumerate(self.tracks):
+            if t.status == "tentative":
+                t.status = review(t)
+                if t.status == "deleted":
+                    continue
+            if i < len(too_wide):
+                if too_wide[i] or self.deleter.stale(t, now):
+                    continue
+            elif self.deleter.should_delete(t, now):
                 continue
             survivors.append(t)
         self.tracks = survivors
         return [t for t in survivors if t.status == "confirmed"]
 
-    def _hit(self, t: TrackState, x, P, scan: Scan, det_index: int, now: int) -> None:
-        t.x, t.P = x, P
+    def _hit(self, t: TrackState, scan: Scan, det_index: int, now: int) -> None:
         t.hits += 1
         t.updates += 1
         t.misses = 0
         t.history.append(True)
         t.sensors_seen.add(scan.sensor)
         t.last_update_ns[scan.sensor] = now
-        self._attributes(t, scan, det_index)
+        t.last_hit_ns = now
+        if scan.labels is not None or scan.sizes is not None:
+            self._attributes(t, scan, det_index)
 
     def _attributes(self, t: TrackState, scan: Scan, det_index: int) -> None:
         if scan.labels is not None and det_index < len(scan.labels):
@@ -374,6 +398,7 @@ class Tracker:
         t.history.append(True)
         t.sensors_seen.add(scan.sensor)
         t.last_update_ns[scan.sensor] = now
+        t.last_hit_ns = now
         self._attributes(t, scan, det_index)
         self.tracks.append(t)
 

@@ -30,13 +30,16 @@ config_app = typer.Typer(help="Show and validate configs.", no_args_is_help=True
 app.add_typer(config_app, name="config")
 
 
-def _mount_eval() -> None:
+def _mount_subcommands() -> None:
     from seawatch.cli_eval import eval_app
+    from seawatch.cli_pointcloud import calibrate_app, pointcloud_eval_app
 
-    app.add_typer(eval_app, name="eval", help="Evaluate against ground truth (tracking: Autoferry).")
+    eval_app.registered_commands.extend(pointcloud_eval_app.registered_commands)
+    app.add_typer(eval_app, name="eval", help="Evaluate stages against ground truth (tracking, pointcloud).")
+    app.add_typer(calibrate_app, name="calibrate", help="Camera, camera-lidar and radar-camera calibration.")
 
 
-_mount_eval()
+_mount_subcommands()
 
 console = Console()
 

@@ -1,0 +1,163 @@
+"""Marine radar spokes to a point cloud (asv_perception III.A, the radar node).
+
+A rotating radar delivers ``S`` spokes of ``R`` cells (:class:`~seawatch.types.RadarSweep`).
+:func:`spokes_to_cloud` keeps the cells at or above an intensity threshold within a range
+gate, places them at their cell centres along each spoke's azimuth (plus a mounting
+``azimuth_offset_rad``), and -- since one revolution takes 2.5 s at 24 rpm while the vessel
+moves and turns -- motion-compensates every spoke into the radar frame at one reference time:
+given the radar's planar pose ``(x, y, heading)`` in a world frame at any stamps
+(``pose_at(stamps_ns)``, e.g. from the INS, or :class:`ConstantTwist`), a point ``p`` of spoke
+``s`` goes to ``R(h_ref)^T (xy_s + R(h_s) p - xy_ref)``. :class:`SweepAccumulator` keeps the
+last ``n`` sweeps in the world frame and returns them in the newest sweep's frame.
+
+Spokes that arrive as separate arrays go through :func:`sweep_from_spokes`, which rejects
+spokes of a wrong length with an error naming the spoke (or pads/truncates them to the
+expected length when asked), so a malformed spoke never crashes the pipeline downstream.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from seawatch.types import PointCloud, RadarSweep
+
+__all__ = ["ConstantTwist", "spokes_to_cloud", "sweep_from_spokes", "SweepAccumulator"]
+
+PoseAt = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
+
+
+@dataclass(frozen=True)
+class ConstantTwist:
+    """Planar pose of a radar moving at constant body velocity ``(vx, vy)`` m/s and yaw rate
+    ``yaw_rate`` rad/s, starting at the origin with heading 0 at ``stamp0_ns``."""
+
+    vx: float
+    vy: float
+    yaw_rate: float
+    stamp0_ns: int = 0
+
+    def __call__(self, stamps_ns) -> tuple[np.ndarray, np.ndarray]:
+        t = (np.asarray(stamps_ns, np.int64) - self.stamp0_ns) * 1e-9
+        h = self.yaw_rate * t
+        if abs(self.yaw_rate) < 1e-12:
+            x, y = self.vx * t, self.vy * t
+        else:  # exact integral of a body-fixed velocity under constant turn rate
+            w = self.yaw_rate
+            x = (self.vx * np.sin(h) + self.vy * (np.cos(h) - 1.0)) / w
+            y = (self.vx * (1.0 - np.cos(h)) + self.vy * np.sin(h)) / w
+        return np.column_stack([x, y]), h
+
+
+def sweep_from_spokes(spokes, azimuths, spoke_stamps_ns, *, stamp_ns: int, sensor: str,
+                      frame_id: str, range_resolution_m: float, n_cells: int | None = None,
+                      on_wrong_length: str = "raise") -> RadarSweep:
+    """Assemble a :class:`RadarSweep` from per-spoke arrays.
+
+    ``n_cells``: the expected spoke length (default: the first spoke's). A spoke of another
+    length raises ``ValueError`` naming it (``on_wrong_length="raise"``), or is zero-padded /
+    truncated to ``n_cells`` (``"fix"``; documented loss of the extra cells).
+    """
+    spokes = [np.asarray(s).reshape(-1) for s in spokes]
+    if not spokes:
+        raise ValueError("spokes: a sweep needs at least one spoke")
+    n = int(n_cells if n_cells is not None else len(spokes[0]))
+    if n <= 0:
+        raise ValueError("spokes: spokes must have at least one range cell")
+    if on_wrong_length not in ("raise", "fix"):
+        raise ValueError(f"on_wrong_length: expected 'raise' or 'fix', got {on_wrong_length!r}")
+    dtype = np.result_type(*[s.dtype for s in spokes])
+    out = np.zeros((len(spokes), n), dtype)
+    for i, s in enumerate(spokes):
+        if len(s) != n:
+            if on_wrong_length == "raise":
+                raise ValueError(f"spokes[{i}]: expected {n} range cells, got {len(s)}")
+        m = min(n, len(s))
+        out[i, :m] = s[:m]
+    return RadarSweep(stamp_ns, sensor, frame_id, np.asarray(azimuths, float), out,
+                      range_resolution_m, np.asarray(spoke_stamps_ns, np.int64))
+
+
+def _compensate(xy: np.ndarray, spoke_of_point: np.ndarray, stamps_ns: np.ndarray,
+                ref_ns: int, pose_at: PoseAt) -> np.ndarray:
+    uniq, inv = np.unique(stamps_ns[spoke_of_point], return_inverse=True)
+    pos, head = pose_at(np.concatenate([uniq, [ref_ns]]))
+    pos, head = np.asarray(pos, float), np.asarray(head, float)
+    ps, hs = pos[:-1][inv], head[:-1][inv]
+    wx = ps[:, 0] + np.cos(hs) * xy[:, 0] - np.sin(hs) * xy[:, 1] - pos[-1, 0]
+    wy = ps[:, 1] + np.sin(hs) * xy[:, 0] + np.cos(hs) * xy[:, 1] - pos[-1, 1]
+    c, s = math.cos(head[-1]), math.sin(head[-1])
+    return np.column_stack([c * wx + s * wy, -s * wx + c * wy])
+
+
+def spokes_to_cloud(sweep: RadarSweep, intensity_threshold: float = 40.0, *,
+                    azimuth_offset_rad: float = 0.0, min_range_m: float = 0.0,
+                    max_range_m: float = math.inf, pose_at: PoseAt | None = None,
+                    reference_stamp_ns: int | None = None) -> PointCloud:
+    """Cells at or above ``intensity_threshold`` as a cloud (z = 0) in the radar frame.
+
+    Fields: ``intensity`` (float32), ``spoke`` (int32), ``t_offset`` (float32 s after the
+    reference stamp). With ``pose_at`` every spoke is moved into the radar frame at
+    ``reference_stamp_ns`` (default: the sweep's stamp); the cloud is stamped then.
+    """
+    inten = sweep.intensities
+    n_spokes, n_cells = inten.shape
+    ranges = sweep.ranges_m
+    j0 = int(np.searchsorted(ranges, min_range_m, side="left"))
+    j1 = int(np.searchsorted(ranges, max_range_m, side="right"))
+    ref = sweep.stamp_ns if reference_stamp_ns is None else int(reference_stamp_ns)
+    if j1 <= j0:
+        s_idx = j_idx = np.zeros(0, np.int64)
+    else:
+        sub = inten[:, j0:j1]
+        s_idx, j_idx = np.nonzero(sub >= intensity_threshold)
+        j_idx = j_idx + j0
+    az = sweep.azimuths + azimuth_offset_rad
+    r = ranges[j_idx]
+    xy = np.column_stack([r * np.cos(az)[s_idx], r * np.sin(az)[s_idx]])
+    if pose_at is not None and len(xy):
+        xy = _compensate(xy, s_idx, sweep.spoke_stamps_ns, ref, pose_at)
+    xyz = np.zeros((len(xy), 3), np.float32)
+    xyz[:, :2] = xy
+    fields = {
+        "intensity": inten[s_idx, j_idx].astype(np.float32),
+        "spoke": s_idx.astype(np.int32),
+        "t_offset": ((sweep.spoke_stamps_ns[s_idx] - ref) * 1e-9).astype(np.float32),
+    }
+    return PointCloud(ref, sweep.sensor, sweep.frame_id, xyz, fields)
+
+
+class SweepAccumulator:
+    """Accumulate the last ``n_sweeps`` radar clouds while the vessel moves.
+
+    ``update(cloud, pose)`` takes a cloud in the radar frame at its stamp and that frame's
+    planar world pose ``(x, y, heading)``; it returns the union of the kept sweeps expressed in
+    the newest cloud's frame (fields ``intensity`` and ``age_s``).
+    """
+
+    def __init__(self, n_sweeps: int = 2) -> None:
+        if n_sweeps < 1:
+            raise ValueError(f"n_sweeps: must be >= 1, got {n_sweeps}")
+        self._buffer: deque = deque(maxlen=int(n_sweeps))
+
+    def update(self, cloud: PointCloud, pose) -> PointCloud:
+        x, y, h = (float(v) for v in pose)
+        c, s = math.cos(h), math.sin(h)
+        p = cloud.xyz[:, :2].astype(np.float64)
+        world = np.column_stack([x + c * p[:, 0] - s * p[:, 1], y + s * p[:, 0] + c * p[:, 1]])
+        inten = cloud.fields.get("intensity", np.zeros(len(cloud), np.float32))
+        self._buffer.append((cloud.stamp_ns, world, np.asarray(inten, np.float32)))
+        stamps = [b[0] for b in self._buffer]
+        w = np.concatenate([b[1] for b in self._buffer]) - (x, y)
+        xyz = np.zeros((len(w), 3), np.float32)
+        xyz[:, 0] = c * w[:, 0] + s * w[:, 1]
+        xyz[:, 1] = -s * w[:, 0] + c * w[:, 1]
+        age = np.concatenate([np.full(len(b[1]), (cloud.stamp_ns - st) * 1e-9, np.float32)
+                              for b, st in zip(self._buffer, stamps, strict=True)])
+        return PointCloud(cloud.stamp_ns, cloud.sensor, cloud.frame_id, xyz,
+                          {"intensity": np.concatenate([b[2] for b in self._buffer]),
+                           "age_s": age})

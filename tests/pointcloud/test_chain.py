@@ -1,0 +1,146 @@
+"""Lidar and radar chains on the simulator, land masking, shapes and degenerate input."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.spatial import ConvexHull
+
+from seawatch.pipeline import get_stage_factory
+from seawatch.pointcloud import (
+    ChartMask,
+    ConstantTwist,
+    LidarObstacleDetector,
+    LidarProcessingConfig,
+    RadarObstacleDetector,
+    SweepAccumulator,
+    cluster_covariance,
+    cluster_shape,
+    spokes_to_cloud,
+    sweep_from_spokes,
+)
+from seawatch.pointcloud.stages import lidar_processing_from_sensor, radar_processing_from_sensor
+from seawatch.sim.lidar import LidarSimulator
+from seawatch.sim.presets import build_preset
+from seawatch.sim.radar import MarineRadarSimulator
+from seawatch.sim.world import World
+from seawatch.types import PointCloud, RadarSweep
+
+
+@pytest.fixture(scope="module")
+def harbor():
+    return World(build_preset("harbor", 0))
+
+
+def test_lidar_chain_finds_objects_and_chart_removes_land(harbor):
+    sensor = harbor.config.sensor("lidar")
+    sample = LidarSimulator(harbor, sensor).measure(5.0)[0]
+    cfg = lidar_processing_from_sensor(sensor)
+    result = LidarObstacleDetector(cfg).run(sample.message)
+    found = {d.attributes["truth_object_id"] for d in result.detections}
+    seen = {o["id"] for o in sample.truth["objects"] if o["n_points"] >= 10}
+    assert seen <= found
+    land_before = sum(d.attributes["truth_object_id"] < 0 for d in result.detections)
+    chart = ChartMask([m.polygon for m in harbor.land], margin_m=1.0)
+    world_from_sensor = harbor.world_from_sensor("lidar", 5.0)
+    masked = LidarObstacleDetector(cfg, chart).run(sample.message, world_from_sensor)
+    land_after = sum(d.attributes["truth_object_id"] < 0 for d in masked.detections)
+    assert land_before > 5 and land_after <= 1
+    assert {d.attributes["truth_object_id"] for d in masked.detections} >= seen - {6, 7}
+
+
+def test_radar_chain_and_motion_compensation(harbor):
+    sensor = harbor.config.sensor("radar")
+    sweep = MarineRadarSimulator(harbor, sensor).measure(5.0)[0].message
+    det = RadarObstacleDetector(radar_processing_from_sensor(sensor))
+    result = det.run(sweep)
+    assert result.land_clusters >= 1 and len(result.detections) > 0
+    # compensation with the true poses puts a static pillar at its true place at the stamp
+    t0 = 5.0
+
+    def pose_at(stamps):
+        poses = [harbor.world_from_sensor("radar", harbor.time_s(int(s))) for s in stamps]
+        xy = np.array([p.translation[:2] for p in poses])
+        m = np.array([p.rotation.as_matrix() for p in poses])
+        return xy, np.arctan2(m[:, 1, 0], m[:, 0, 0])
+
+    cloud = det.to_cloud(sweep, pose_at)
+    pillar = harbor.objects_at(t0).positions[0]
+    local = harbor.world_from_sensor("radar", t0).inverse().apply(pillar)
+    d = np.hypot(cloud.xyz[:, 0] - local[0], cloud.xyz[:, 1] - local[1])
+    raw = det.to_cloud(sweep)
+    d_raw = np.hypot(raw.xyz[:, 0] - local[0], raw.xyz[:, 1] - local[1])
+    assert d.min() < 3.0 and d.min() <= d_raw.min() + 1e-6
+
+
+def test_constant_twist_compensation_is_exact():
+    n_spokes, n_cells, res = 360, 200, 5.0
+    stamps = np.arange(n_spokes, dtype=np.int64) * 2_500_000_000 // n_spokes
+    twist = ConstantTwist(5.0, 0.0, math.radians(10), 0)
+    target_world = np.array([300.0, 200.0])
+    xy, h = twist(stamps)
+    az_world = np.arctan2(target_world[1] - xy[:, 1], target_world[0] - xy[:, 0])
+    az = -np.arange(n_spokes) * 2 * math.pi / n_spokes
+    inten = np.zeros((n_spokes, n_cells), np.uint8)
+    for s in range(n_spokes):  # the spoke that looks at the target sees it
+        diff = (az_world[s] - h[s] - az[s] + math.pi) % (2 * math.pi) - math.pi
+        if abs(diff) < math.pi / n_spokes:
+            r = np.hypot(*(target_world - xy[s]))
+            inten[s, int(r / res)] = 200
+    sweep = RadarSweep(0, "radar", "radar", az, inten, res, stamps)
+    cloud = spokes_to_cloud(sweep, 100, pose_at=twist, reference_stamp_ns=0)
+    assert len(cloud) == 1
+    assert np.hypot(*(cloud.xyz[0, :2] - target_world)) < res + 2 * math.pi / n_spokes * 400
+
+
+def test_spokes_wrong_length_and_accumulator():
+    good = [np.zeros(10, np.uint8)] * 3
+    sweep = sweep_from_spokes(good, [0, 1, 2], [0, 1, 2], stamp_ns=0, sensor="r", frame_id="r",
+                              range_resolution_m=1.0)
+    assert sweep.intensities.shape == (3, 10)
+    bad = [np.zeros(10), np.zeros(7), np.zeros(10)]
+    with pytest.raises(ValueError, match=r"spokes\[1\]: expected 10"):
+        sweep_from_spokes(bad, [0, 1, 2], [0, 1, 2], stamp_ns=0, sensor="r", frame_id="r",
+                          range_resolution_m=1.0)
+    fixed = sweep_from_spokes(bad, [0, 1, 2], [0, 1, 2], stamp_ns=0, sensor="r", frame_id="r",
+                              range_resolution_m=1.0, on_wrong_length="fix")
+    assert fixed.intensities.shape == (3, 10)
+    acc = SweepAccumulator(2)
+    c1 = PointCloud(0, "r", "r", np.array([[10.0, 0, 0]], np.float32), {"intensity": [1.0]})
+    acc.update(c1, (0.0, 0.0, 0.0))
+    c2 = PointCloud(10**9, "r", "r", np.zeros((0, 3), np.float32), {"intensity": []})
+    out = acc.update(c2, (5.0, 0.0, math.pi / 2))
+    assert np.allclose(out.xyz[0], [0.0, -5.0, 0.0], atol=1e-5) and out.fields["age_s"][0] == 1
+
+
+def test_shape_and_covariance():
+    rng = np.random.default_rng(0)
+    local = rng.uniform([-4, -1, 0], [4, 1, 2], (500, 3))
+    yaw = 0.4
+    c, s = math.cos(yaw), math.sin(yaw)
+    pts = local @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]).T + [30, 10, 0]
+    shape = cluster_shape(pts)
+    assert abs(shape.yaw - yaw) < 0.05
+    assert np.allclose(shape.size, [8, 2, 2], atol=0.2)
+    assert abs(shape.area_m2 - ConvexHull(pts[:, :2]).volume) < 1e-3
+    cov = cluster_covariance(pts, 0.03, 0.003)
+    assert np.all(np.linalg.eigvalsh(cov) > 0)
+    assert cluster_covariance(pts[:50], 0.03, 0.003)[0, 0] > cov[0, 0]  # fewer points: wider
+
+
+def test_degenerate_inputs_do_not_crash():
+    det = LidarObstacleDetector(LidarProcessingConfig())
+    empty = PointCloud(0, "l", "l", np.zeros((0, 3), np.float32), {"intensity": np.zeros(0)})
+    assert det(empty) == []
+    raw = np.array([[10.0, 0, 0], [np.nan, 0, 0], [10.3, 0, 0], [10.6, 0, 0]])
+    cloud, dropped = PointCloud.from_points_dropping_invalid(0, "l", "l", raw)
+    assert dropped == 1 and len(det(cloud)) == 1
+    rng = np.random.default_rng(1)
+    big = rng.uniform([-60, -60, -1.5], [60, 60, 5], (1_000_000, 3)).astype(np.float32)
+    cfg = LidarProcessingConfig(voxel_size_m=1.0, outlier_method="none")
+    out = LidarObstacleDetector(cfg).run(PointCloud(0, "l", "l", big))
+    assert out.counts["input"] == 1_000_000 and len(out.cloud) < 200_000
+    stage = get_stage_factory("lidar.obstacles")(None)
+    assert stage(empty) == []
+    with pytest.raises(ValueError, match="PointCloud"):
+        stage("not a cloud")

@@ -8,7 +8,6 @@ Exit codes: 0 success, 1 runtime failure, 2 invalid input (bad config, bad argum
 from __future__ import annotations
 
 import json
-import math
 import sys
 from pathlib import Path
 
@@ -92,42 +91,46 @@ def config_list() -> None:
 
 
 @app.command()
-def demo() -> None:
-    """Show the most complete thing seawatch does today (grows into the end-to-end demo)."""
-    from seawatch.geometry import (
-        PinholeCamera,
-        camera_world_from_optical,
-        horizon_dip,
-        horizon_line,
-    )
-    from seawatch.geometry.transforms import RigidTransform
+def demo(
+    out: Path = typer.Option(Path("out/demo"), "--out", help="folder for the recording"),
+    duration: float = typer.Option(30.0, "--duration", help="simulated seconds"),
+    seed: int = typer.Option(1, "--seed"),
+) -> None:
+    """Simulate the harbor mission with every sensor, run the perception chains on the bag, score them."""
+    from seawatch.demo import run_demo
 
     console.print(
-        "[bold]seawatch demo[/bold]: the end-to-end pipeline does not exist yet; this runs what "
-        "does: every preset config is validated and, for each camera, the horizon line and the "
-        "monocular range of the pixel rows below it are computed by the geometry module."
+        "[bold]seawatch demo[/bold]: simulates the harbor scenario with every sensor, reads the "
+        "bag back, runs the lidar and radar obstacle chains, per-sensor tracking and fusion, and "
+        "scores the tracks against the simulator's ground truth. Not yet in the demo: the camera "
+        "chain (quality gate, horizon, detection), planning and the HTML report.",
+        highlight=False,
     )
-    table = Table(title="Horizon and monocular range per preset camera (level vessel)")
-    for col in ("preset", "camera", "height m", "dip mrad", "horizon v px", "range 20 px below", "range 100 px below"):
-        table.add_column(col)
-    from seawatch.geometry.horizon import range_from_horizon_offset
-
-    for preset in list_presets():
-        config = load_config(preset)
-        for cam in config.sensors_of_type("camera"):
-            camera = PinholeCamera(cam.width, cam.height, cam.fx, cam.fy, cam.cx, cam.cy, cam.distortion)
-            mount = RigidTransform.from_euler_rpy(*cam.mount.rpy, translation=cam.mount.translation)
-            rotation = camera_world_from_optical(0.0, 0.0, 0.0, mount)
-            height = cam.mount.z_m
-            line = horizon_line(camera, rotation, height)
-            v = line.v_at(cam.width / 2) if line is not None else float("nan")
-            r20 = range_from_horizon_offset(20.0, cam.fy, height)
-            r100 = range_from_horizon_offset(100.0, cam.fy, height)
-            table.add_row(
-                preset, cam.name, f"{height:.2f}", f"{1e3 * horizon_dip(height):.3f}",
-                f"{v:.1f}" if math.isfinite(v) else "not in view", f"{float(r20):.1f} m", f"{float(r100):.1f} m",
-            )
+    result = run_demo(out, duration_s=duration, seed=seed, progress=sys.stderr.isatty())
+    table = Table(title=f"harbor, seed {seed}: {result.simulated_s:.0f} s simulated")
+    for col in ("sensor", "msgs", "dets", "tracks", "GOSPA m", "cover", "false", "RMSE m"):
+        table.add_column(col, justify="right" if col != "sensor" else "left")
+    for name, count in sorted(result.messages.items()):
+        score = result.scores.get(name)
+        table.add_row(
+            name, str(count), str(result.detections.get(name, "")), str(result.confirmed_tracks.get(name, "")),
+            f"{score['gospa_mean']:.1f}" if score else "", f"{score['coverage']:.2f}" if score else "",
+            str(score["false_tracks"]) if score else "", f"{score['rmse_m']:.1f}" if score else "",
+        )
+    fused = result.scores["fused"]
+    table.add_section()
+    table.add_row("fused", "", "", "", f"{fused['gospa_mean']:.1f}", f"{fused['coverage']:.2f}",
+                  str(fused["false_tracks"]), f"{fused['rmse_m']:.1f}")
     console.print(table)
+    console.print(
+        f"recording: {result.bag} (simulation {result.record_wall_s:.1f} s wall, real-time factor "
+        f"{result.simulated_s / result.record_wall_s:.2f}); perception {result.process_wall_s:.1f} s wall. "
+        "tracks = confirmed at the end; GOSPA (c = 20 m, p = 2, alpha = 2), coverage, false tracks "
+        "and RMSE over the objects within 100 m of the own ship; fused = lidar + radar.",
+        highlight=False,
+    )
+    for warning in result.warnings:
+        console.print(f"warning: {warning}", highlight=False)
 
 
 @app.command()

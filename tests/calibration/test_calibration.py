@@ -162,3 +162,13 @@ def test_lidar_cluster_boxes_and_mmwave_compensation():
     err = {m: np.abs(project_mmwave_points(measured, cam, optical_from_radar, m, h_true, pitch) - truth)[:, 1].mean()
            for m in ("direct", "fixed_height", "compensated")}
     assert err["compensated"] < 1e-6 < min(err["fixed_height"], err["direct"])
+
+
+def test_report_prints_recovered_errors(capsys):
+    from seawatch.calibration.report import calibration_errors, main
+    errs = calibration_errors(intrinsics=False)
+    assert errs["feed_forward"]["max_error_px_feed_forward"] < 1.0
+    assert errs["ransac_homography"]["outliers_rejected"] == 12
+    main([])
+    out = capsys.readouterr().out
+    assert "fx_error_pct" in out and "translation_error_m" in out and "rms_reprojection_px" in out

@@ -14,6 +14,8 @@ from seawatch.pointcloud import (
     LidarProcessingConfig,
     RadarObstacleDetector,
     SweepAccumulator,
+    ca_cfar_scale,
+    cfar_mask,
     cluster_covariance,
     cluster_shape,
     spokes_to_cloud,
@@ -54,7 +56,13 @@ def test_radar_chain_and_motion_compensation(harbor):
     sweep = MarineRadarSimulator(harbor, sensor).measure(5.0)[0].message
     det = RadarObstacleDetector(radar_processing_from_sensor(sensor))
     result = det.run(sweep)
-    assert result.land_clusters >= 1 and len(result.detections) > 0
+    assert len(result.detections) > 0
+    # without CFAR the extended land echoes form big clusters dropped by hull area; CFAR
+    # (on by default) suppresses the land interior and most sea clutter before clustering
+    plain = RadarObstacleDetector(radar_processing_from_sensor(sensor).model_copy(
+        update={"cfar_method": "none"})).run(sweep)
+    assert plain.land_clusters >= 1
+    assert len(result.cloud) < 0.2 * len(plain.cloud)
     # compensation with the true poses puts a static pillar at its true place at the stamp
     t0 = 5.0
 
@@ -64,6 +72,10 @@ def test_radar_chain_and_motion_compensation(harbor):
         m = np.array([p.rotation.as_matrix() for p in poses])
         return xy, np.arctan2(m[:, 1, 0], m[:, 0, 0])
 
+    # (without CFAR: the pillar stands next to the pier, whose echoes in the training cells
+    # mask it -- the known CA-CFAR limitation near extended returns)
+    det = RadarObstacleDetector(radar_processing_from_sensor(sensor).model_copy(
+        update={"cfar_method": "none"}))
     cloud = det.to_cloud(sweep, pose_at)
     pillar = harbor.objects_at(t0).positions[0]
     local = harbor.world_from_sensor("radar", t0).inverse().apply(pillar)
@@ -144,3 +156,78 @@ def test_degenerate_inputs_do_not_crash():
     assert stage(empty) == []
     with pytest.raises(ValueError, match="PointCloud"):
         stage("not a cloud")
+
+
+def test_cfar_rejects_homogeneous_clutter_keeps_target():
+    rng = np.random.default_rng(0)
+    k = 64.0 / 255.0
+    power = rng.standard_exponential((256, 400)) * 10 ** (2.0)  # clutter 20 dB above noise
+    power[100:103, 200:202] *= 10 ** 2.5  # a target 25 dB above the clutter
+    inten = np.clip(np.rint(10 * np.log10(power) / k), 0, 255).astype(np.uint8)
+    s, j = np.nonzero(inten >= 0)
+    keep = cfar_mask(inten, s, j, guard_cells=3, training_cells=16, pfa=1e-4)
+    grid = np.zeros(inten.shape, bool)
+    grid[s, j] = keep
+    assert grid[100:103, 200:202].all()
+    false_rate = (grid.sum() - 6) / grid.size
+    assert false_rate < 1e-3  # intensity quantisation makes it a bit above Pfa
+    # an over-threshold sweep gives thousands of cells; CFAR keeps a handful
+    assert np.count_nonzero(inten >= 80) > 1000 and grid.sum() < 100
+    assert cfar_mask(inten, s[:5], j[:5], method="none").all()
+    with pytest.raises(ValueError, match="cfar"):
+        cfar_mask(inten, s[:5], j[:5], method="os")
+    assert np.allclose(ca_cfar_scale(1e-3, 32), 32 * (1e-3 ** (-1 / 32) - 1))
+
+
+def test_chart_range_margin_grows_with_range():
+    square = np.array([[100.0, -10], [120, -10], [120, 10], [100, 10]])
+    far = np.array([[1100.0, -10], [1120, -10], [1120, 10], [1100, 10]])
+    chart = ChartMask([square, far], margin_m=0.0)
+    from seawatch.geometry import RigidTransform
+    pose = RigidTransform.identity()
+    pts = np.array([[95.0, 0, 0], [1080.0, 0, 0], [1030.0, 0, 0], [110.0, 0, 0]])
+    assert chart.keep_mask(pts, pose).tolist() == [True, True, True, False]
+    # margin r * 2.6 deg + 3 m: ~7.5 m at 100 m, ~52 m at 1080 m
+    m = chart.keep_mask(pts, pose, margin_per_range=math.radians(2.6), extra_margin_m=3.0)
+    assert m.tolist() == [False, False, True, False]
+
+
+def test_vectorised_descriptors_match_single_cluster_shape():
+    from seawatch.pointcloud.clustering import euclidean_cluster_labels
+    from seawatch.pointcloud.obstacles import (
+        cluster_descriptors,
+        covariances_from_descriptors,
+    )
+    rng = np.random.default_rng(4)
+    pts = np.concatenate([rng.normal((10, 5, 0), (2.0, 0.5, 0.3), (200, 3)),
+                          rng.normal((-30, 8, 1), (0.4, 1.5, 0.2), (120, 3))])
+    labels = euclidean_cluster_labels(pts, 1.5, 3)
+    desc = cluster_descriptors(pts, labels)
+    cov = covariances_from_descriptors(desc, 0.03, 0.003)
+    for k in range(len(desc)):
+        idx = desc.indices(k)
+        ref = cluster_shape(pts[idx])
+        assert np.allclose(desc.centroid[k], ref.centroid)
+        assert abs(math.remainder(desc.yaw[k] - ref.yaw, math.pi)) < 1e-6
+        assert np.allclose(desc.size[k], ref.size, atol=1e-9)
+        assert np.allclose(desc.box_centre[k], ref.box_centre, atol=1e-9)
+        assert np.allclose(cov[k], cluster_covariance(pts[idx], 0.03, 0.003), atol=1e-12)
+
+
+def test_million_point_cloud_is_fast_and_radar_degenerate():
+    import time
+    rng = np.random.default_rng(2)
+    big = rng.uniform([-60, -60, -1.5], [60, 60, 5], (1_000_000, 3)).astype(np.float32)
+    big[::1000] = np.nan
+    cloud, dropped = PointCloud.from_points_dropping_invalid(0, "l", "l", big)
+    assert dropped == 1000
+    t = time.perf_counter()
+    out = LidarObstacleDetector(LidarProcessingConfig(voxel_size_m=1.0, outlier_method="none")).run(cloud)
+    assert time.perf_counter() - t < 5.0 and out.counts["input"] == 999_000
+    # a radar sweep with no echo, and spokes of a wrong length
+    sweep = RadarSweep(0, "r", "r", np.linspace(0, 2 * np.pi, 64, endpoint=False),
+                       np.zeros((64, 100), np.uint8), 3.0, np.zeros(64, np.int64))
+    assert RadarObstacleDetector()(sweep) == []
+    with pytest.raises(ValueError, match=r"spokes\[1\]: expected 100 range cells, got 99"):
+        sweep_from_spokes([np.zeros(100), np.zeros(99)], [0.0, 0.1], [0, 1], stamp_ns=0,
+                          sensor="r", frame_id="r", range_resolution_m=3.0)

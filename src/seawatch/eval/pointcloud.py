@@ -134,16 +134,22 @@ def evaluate_sensor(frames, world, sensor: str, *, chart: bool = False, processi
     n = 0
     for cloud, truth in frames:
         pose = world.world_from_sensor(sensor, world.time_s(cloud.stamp_ns)) if mask else None
-        result = det.run(cloud, pose)
+        if radar and "cell_object_id" in truth:  # a sweep: threshold + CFAR on the spokes
+            result = det.run(cloud, pose, cell_fields={"object_id": truth["cell_object_id"]})
+        else:
+            result = det.run(cloud, pose)
         evaluate_frame(result.detections, truth.get("objects", []), counts, bands,
-                       cloud.fields.get("object_id"), radar=radar)
+                       cloud.fields.get("object_id") if not radar else None, radar=radar)
         n += 1
     summary = summarize(counts, bands)
     return {"sensor": sensor, "frames": n, "chart_masking": bool(mask), "bands": summary}
 
 
 def simulated_frames(world, sensor: str, times):
-    """``(cloud, truth)`` pairs straight from the simulator (no bag), for reports."""
+    """``(cloud, truth)`` pairs straight from the simulator (no bag), for reports. For a radar
+    the message is the :class:`RadarSweep` and the truth carries ``cell_object_id`` (``S x R``,
+    the dominant source of every cell above the simulator's threshold), so the chain runs on
+    the spokes (CFAR included) and keeps the per-point truth labels."""
     from seawatch.sim.lidar import LidarSimulator
     from seawatch.sim.radar import MarineRadarSimulator
 
@@ -152,7 +158,11 @@ def simulated_frames(world, sensor: str, times):
         sim = MarineRadarSimulator(world, cfg)
         for t in times:
             sweep, cloud = sim.measure(float(t))
-            yield cloud.message, sweep.truth
+            inten = sweep.message.intensities
+            grid = np.zeros(inten.shape, np.int32)
+            above = np.flatnonzero(inten.reshape(-1) >= cfg.intensity_threshold)
+            grid.reshape(-1)[above] = cloud.message.fields["object_id"]
+            yield sweep.message, dict(sweep.truth, cell_object_id=grid)
     else:
         sim = LidarSimulator(world, cfg)
         for t in times:
@@ -176,3 +186,70 @@ def bag_frames(path, sensor: str):
     for stamp in sorted(clouds):
         if stamp in truths:
             yield clouds[stamp], truths[stamp]
+
+
+def band_table(presets=("harbor", "crossing", "open-sea"), sensor: str = "radar",
+               variants: dict | None = None, seed: int = 0, period_s: float | None = None):
+    """``{(preset, variant): summary bands}`` over each preset's duration (radar: one sweep
+    every 5 s; lidar: one scan per second). ``variants``: name -> (processing update dict,
+    chart on/off)."""
+    from seawatch.pointcloud.stages import (
+        lidar_processing_from_sensor,
+        radar_processing_from_sensor,
+    )
+    from seawatch.sim.presets import build_preset
+    from seawatch.sim.world import World
+
+    out = {}
+    for name in presets:
+        world = World(build_preset(name, seed))
+        cfg_sensor = world.config.sensor(sensor)
+        base = (radar_processing_from_sensor if cfg_sensor.type == "marine_radar"
+                else lidar_processing_from_sensor)(cfg_sensor)
+        period = period_s or (5.0 if cfg_sensor.type == "marine_radar" else 1.0)
+        times = np.arange(period, world.duration_s - 1e-9, period)
+        for vname, (update, chart) in (variants or {"default": ({}, False)}).items():
+            proc = base.model_copy(update=update)
+            rep = evaluate_sensor(simulated_frames(world, sensor, times), world, sensor,
+                                  chart=chart, processing=proc)
+            out[(name, vname)] = rep["bands"]
+    return out
+
+
+def _fmt(b: dict) -> str:
+    if b["tp"] + b["fp"] + b["fn"] == 0:
+        return "0/0/0"
+    rmse = "" if math.isnan(b["centroid_rmse_m"]) else f", {b['centroid_rmse_m']:.1f}"
+    p = "-" if math.isnan(b["precision"]) else f"{b['precision']:.2f}"
+    r = "-" if math.isnan(b["recall"]) else f"{b['recall']:.2f}"
+    return f"{b['tp']}/{b['fp']}/{b['fn']}{rmse} (P {p}, R {r})"
+
+
+def main(argv=None) -> None:
+    """Print the radar per-band table before/after CFAR and the beam chart margin:
+    ``python -m seawatch.eval.pointcloud [--presets harbor,crossing,open-sea]``."""
+    import argparse
+
+    ap = argparse.ArgumentParser(description=main.__doc__)
+    ap.add_argument("--presets", default="harbor,crossing,open-sea")
+    ap.add_argument("--sensor", default="radar")
+    args = ap.parse_args(argv)
+    if args.sensor == "radar":
+        variants = {
+            "threshold only, chart off": ({"cfar_method": "none"}, False),
+            "threshold only, chart (fixed 2 m margin)": (
+                {"cfar_method": "none", "chart_beam_margin": False}, True),
+            "CA-CFAR, chart off": ({}, False),
+            "CA-CFAR + chart with beam margin": ({}, True),
+        }
+    else:
+        variants = {"chart off": ({}, False), "chart on": ({}, True)}
+    table = band_table(tuple(args.presets.split(",")), args.sensor, variants)
+    for (preset, vname), bands in table.items():
+        cells = " | ".join(_fmt(b) for k, b in bands.items() if k != "all")
+        land = bands["all"]["land_fp"]
+        print(f"| {preset} | {vname} | {cells} | {land} | {_fmt(bands['all'])} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -45,6 +45,8 @@ from seawatch.pointcloud.obstacles import (
 from seawatch.pointcloud.radar import (
     ConstantTwist,
     SweepAccumulator,
+    ca_cfar_scale,
+    cfar_mask,
     spokes_to_cloud,
     sweep_from_spokes,
 )
@@ -52,7 +54,8 @@ from seawatch.pointcloud.radar import (
 __all__ = [
     "ChainResult", "ChartMask", "ChartMaskConfig", "ClusterShape", "ConstantTwist", "HullBox",
     "LandPolygon", "LidarObstacleDetector", "LidarProcessingConfig", "RadarObstacleDetector",
-    "RadarProcessingConfig", "SweepAccumulator", "azimuth_mask", "cluster_covariance",
+    "RadarProcessingConfig", "SweepAccumulator", "azimuth_mask", "ca_cfar_scale", "cfar_mask",
+    "cluster_covariance",
     "cluster_indices", "cluster_shape", "clusters_to_detections", "convex_hull_2d",
     "detect_obstacles", "drop_land_clusters", "euclidean_cluster_labels", "filter_lidar_cloud",
     "finite_mask", "fit_plane_ransac", "hull_box_mask", "load_geojson_polygons",

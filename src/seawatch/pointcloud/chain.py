@@ -25,20 +25,21 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from seawatch.pointcloud.clustering import cluster_indices, euclidean_cluster_labels
+from seawatch.pointcloud.clustering import euclidean_cluster_labels
 from seawatch.pointcloud.config import LidarProcessingConfig, RadarProcessingConfig
 from seawatch.pointcloud.filters import (
     azimuth_mask,
-    hull_box_mask,
     radius_outlier_mask,
     range_mask,
-    spray_mask,
     statistical_outlier_mask,
     voxel_downsample,
-    water_mask,
 )
 from seawatch.pointcloud.land import ChartMask
-from seawatch.pointcloud.obstacles import clusters_to_detections, drop_land_clusters
+from seawatch.pointcloud.obstacles import (
+    cluster_descriptors,
+    detections_from_descriptors,
+    land_and_hulls,
+)
 from seawatch.pointcloud.radar import PoseAt, spokes_to_cloud
 from seawatch.types import Detection, PointCloud, RadarSweep
 
@@ -58,61 +59,105 @@ class ChainResult:
 
 def filter_lidar_cloud(cloud: PointCloud, cfg: LidarProcessingConfig,
                        counts: dict | None = None) -> PointCloud:
-    """Apply the lidar filters in order (cheap, point-wise crops first)."""
+    """Apply the lidar filters in order (cheap, point-wise crops first).
+
+    One pass over the float32 columns builds one combined mask (range by squared norm, the
+    azimuth wedge by a dot-product test, hull box, water, spray); voxel downsampling and
+    outlier removal then run on the kept points only, and the cloud is sliced once at the end.
+    ``counts`` gets the points each step removed among those still kept (same as applying
+    :func:`range_mask`, :func:`azimuth_mask`, :func:`hull_box_mask`, :func:`water_mask`,
+    :func:`spray_mask` in turn)."""
     counts = {} if counts is None else counts
     p = cloud.xyz
-    keep = range_mask(p, cfg.min_range_m, cfg.max_range_m)
-    keep &= azimuth_mask(p, math.radians(cfg.azimuth_limit_deg))
-    counts["crop"] = int(len(p) - np.count_nonzero(keep))
-    if cfg.hull_box is not None:
-        b = cfg.hull_box
-        k2 = hull_box_mask(p, (b.x_min_m, b.y_min_m, b.z_min_m), (b.x_max_m, b.y_max_m, b.z_max_m))
-        counts["hull"] = int(np.count_nonzero(keep & ~k2))
-        keep &= k2
-    k2 = water_mask(p, cfg.water_level_m, cfg.water_margin_m)
-    counts["water"] = int(np.count_nonzero(keep & ~k2))
-    keep &= k2
-    if "intensity" in cloud.fields:
-        k2 = spray_mask(p, cloud.fields["intensity"], radius_m=cfg.spray_radius_m,
-                        max_intensity=cfg.spray_max_intensity, level_m=cfg.water_level_m,
-                        max_height_m=cfg.spray_max_height_m)
-        counts["spray"] = int(np.count_nonzero(keep & ~k2))
-        keep &= k2
-    out = cloud.select(keep)
-    return _voxel_and_outliers(out, cfg, counts)
+    x, y, z = p[:, 0], p[:, 1], p[:, 2]
+    n = len(p)
+    with np.errstate(invalid="ignore"):
+        rxy2 = x * x + y * y
+        r2 = rxy2 + z * z
+        keep = (r2 >= np.float32(cfg.min_range_m) ** 2) & (r2 <= np.float32(cfg.max_range_m) ** 2)
+        if cfg.azimuth_limit_deg < 180.0:
+            lim = math.radians(cfg.azimuth_limit_deg)
+            cos2 = np.float32(math.cos(lim) ** 2)
+            # |atan2(y, x)| <= lim  <=>  x >= cos(lim) |xy|  (squared, sign-aware)
+            if lim <= math.pi / 2:
+                keep &= (x >= 0) & (x * x >= cos2 * rxy2)
+            else:
+                keep &= (x >= 0) | (x * x <= cos2 * rxy2)
+        counts["crop"] = int(n - np.count_nonzero(keep))
+        before = n - counts["crop"]
+        if cfg.hull_box is not None:
+            b = cfg.hull_box
+            inside = ((x >= b.x_min_m) & (x <= b.x_max_m) & (y >= b.y_min_m) & (y <= b.y_max_m)
+                      & (z >= b.z_min_m) & (z <= b.z_max_m))
+            keep &= ~inside
+            after = int(np.count_nonzero(keep))
+            counts["hull"], before = before - after, after
+        keep &= z > np.float32(cfg.water_level_m + cfg.water_margin_m)
+        after = int(np.count_nonzero(keep))
+        counts["water"], before = before - after, after
+        if "intensity" in cloud.fields:
+            inten = cloud.fields["intensity"]
+            spray = ((rxy2 <= np.float32(cfg.spray_radius_m) ** 2)
+                     & (inten <= cfg.spray_max_intensity)
+                     & (z <= np.float32(cfg.water_level_m + cfg.spray_max_height_m)))
+            keep &= ~spray
+            after = int(np.count_nonzero(keep))
+            counts["spray"], before = before - after, after
+    idx = np.flatnonzero(keep)
+    idx = _voxel_and_outlier_indices(p, idx, cfg, counts)
+    return cloud.select(idx)
+
+
+def _voxel_and_outlier_indices(p: np.ndarray, idx: np.ndarray, cfg, counts: dict) -> np.ndarray:
+    if cfg.voxel_size_m > 0 and len(idx):
+        sub = voxel_downsample(p[idx], cfg.voxel_size_m, assume_finite=True)
+        counts["voxel"] = len(idx) - len(sub)
+        idx = idx[sub]
+    if cfg.outlier_method != "none" and len(idx):
+        q = p[idx]
+        if cfg.outlier_method == "radius":
+            k = radius_outlier_mask(q, cfg.outlier_radius_m, cfg.outlier_min_neighbors)
+        else:
+            k = statistical_outlier_mask(q, cfg.outlier_k, cfg.outlier_std_ratio)
+        counts["outliers"] = int(len(idx) - np.count_nonzero(k))
+        idx = idx[k]
+    return idx
 
 
 def _voxel_and_outliers(cloud: PointCloud, cfg, counts: dict) -> PointCloud:
-    if cfg.voxel_size_m > 0 and len(cloud):
-        idx = voxel_downsample(cloud.xyz, cfg.voxel_size_m)
-        counts["voxel"] = len(cloud) - len(idx)
-        cloud = cloud.select(idx)
-    if cfg.outlier_method != "none" and len(cloud):
-        if cfg.outlier_method == "radius":
-            k = radius_outlier_mask(cloud.xyz, cfg.outlier_radius_m, cfg.outlier_min_neighbors)
-        else:
-            k = statistical_outlier_mask(cloud.xyz, cfg.outlier_k, cfg.outlier_std_ratio)
-        counts["outliers"] = int(len(cloud) - np.count_nonzero(k))
-        cloud = cloud.select(k)
-    return cloud
+    idx = _voxel_and_outlier_indices(cloud.xyz, np.arange(len(cloud)), cfg, counts)
+    return cloud if len(idx) == len(cloud) else cloud.select(idx)
 
 
 def detect_obstacles(cloud: PointCloud, cfg, *, planar: bool = False,
                      chart: ChartMask | None = None, world_from_sensor=None,
                      counts: dict | None = None) -> ChainResult:
-    """Chart mask (when given), clustering, land filter, detections of a filtered cloud."""
+    """Chart mask (when given), clustering, land filter, detections of a filtered cloud.
+
+    Descriptors of all clusters are computed at once (:func:`cluster_descriptors`); hulls only
+    for possible land and for kept clusters; ``Detection`` objects are built last."""
     counts = {} if counts is None else counts
     if chart is not None and world_from_sensor is not None and len(cloud):
-        k = chart.keep_mask(cloud.xyz, world_from_sensor)
+        per_m, extra = _chart_range_margin(cfg)
+        k = chart.keep_mask(cloud.xyz, world_from_sensor, margin_per_range=per_m,
+                            extra_margin_m=extra)
         counts["chart"] = int(len(cloud) - np.count_nonzero(k))
         cloud = cloud.select(k)
     xyz = cloud.xyz[:, :2] if planar else cloud.xyz
     labels = euclidean_cluster_labels(xyz, cfg.cluster_distance_m, cfg.cluster_min_points,
                                       cfg.cluster_max_points)
-    clusters = cluster_indices(labels)
-    kept, land = drop_land_clusters(cloud.xyz, clusters, cfg.land_max_area_m2)
-    dets = clusters_to_detections(cloud, kept, cfg.range_sigma_m, cfg.bearing_sigma_rad, planar)
-    return ChainResult(dets, cloud, counts, len(land))
+    desc = cluster_descriptors(cloud.xyz, labels)
+    is_land, hulls = land_and_hulls(cloud.xyz, desc, cfg.land_max_area_m2)
+    dets = detections_from_descriptors(cloud, desc, np.flatnonzero(~is_land), cfg.range_sigma_m,
+                                       cfg.bearing_sigma_rad, planar, hulls=hulls)
+    return ChainResult(dets, cloud, counts, int(np.count_nonzero(is_land)))
+
+
+def _chart_range_margin(cfg) -> tuple[float, float]:
+    """Range-dependent chart margin of a radar: ``r * beamwidth / 2 + range resolution``."""
+    if not isinstance(cfg, RadarProcessingConfig) or not cfg.chart_beam_margin:
+        return 0.0, 0.0
+    return math.radians(cfg.beamwidth_deg) / 2, cfg.range_resolution_m
 
 
 class LidarObstacleDetector:
@@ -139,16 +184,25 @@ class RadarObstacleDetector:
         self.cfg = cfg or RadarProcessingConfig()
         self.chart = chart
 
-    def to_cloud(self, sweep: RadarSweep, pose_at: PoseAt | None = None) -> PointCloud:
+    def to_cloud(self, sweep: RadarSweep, pose_at: PoseAt | None = None,
+                 cell_fields: dict | None = None) -> PointCloud:
         c = self.cfg
+        cfar = None if c.cfar_method == "none" else {
+            "guard_cells": c.cfar_guard_cells, "training_cells": c.cfar_training_cells,
+            "pfa": c.cfar_pfa, "method": c.cfar_method, "scale": c.cfar_scale,
+            "db_per_count": c.intensity_db_per_count}
         return spokes_to_cloud(sweep, c.intensity_threshold,
                                azimuth_offset_rad=math.radians(c.azimuth_offset_deg),
                                min_range_m=c.min_range_m, max_range_m=c.max_range_m,
-                               pose_at=pose_at)
+                               pose_at=pose_at, cfar=cfar, cell_fields=cell_fields)
 
-    def run(self, message, world_from_sensor=None, pose_at: PoseAt | None = None) -> ChainResult:
+    def run(self, message, world_from_sensor=None, pose_at: PoseAt | None = None,
+            cell_fields: dict | None = None) -> ChainResult:
+        """``message``: a :class:`RadarSweep` (threshold + CFAR on the spokes) or an already
+        derived :class:`PointCloud` (no CFAR possible: only the threshold was applied)."""
         c = self.cfg
-        cloud = self.to_cloud(message, pose_at) if isinstance(message, RadarSweep) else message
+        cloud = self.to_cloud(message, pose_at, cell_fields) if isinstance(message, RadarSweep) \
+            else message
         counts: dict[str, int] = {"input": len(cloud)}
         if not isinstance(message, RadarSweep):
             keep = range_mask(cloud.xyz[:, :2], c.min_range_m, c.max_range_m)

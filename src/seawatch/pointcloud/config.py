@@ -103,3 +103,17 @@ class RadarProcessingConfig(_Common):
     accumulate_sweeps: int = Field(1, ge=1)
     range_sigma_m: _Positive = 1.0
     bearing_sigma_rad: _Positive = 0.02
+    # CFAR along range on the spokes (applied together with intensity_threshold)
+    cfar_method: str = Field("ca", pattern="^(none|ca|go|so)$",
+                             description="cell-averaging, greatest-of, smallest-of, or none")
+    cfar_guard_cells: int = Field(3, ge=0, description="guard cells on each side of the cell")
+    cfar_training_cells: int = Field(16, ge=1, description="training cells on each side")
+    cfar_pfa: Annotated[float, Field(gt=0, lt=1)] = 1e-5
+    cfar_scale: _Positive | None = Field(
+        None, description="power threshold factor; default from cfar_pfa (CA-CFAR formula)")
+    intensity_db_per_count: _Positive = Field(
+        64.0 / 255.0, description="dB per intensity count (dynamic range / 255)")
+    # range-dependent chart margin: r * beamwidth / 2 + range resolution (beam smearing)
+    chart_beam_margin: bool = True
+    beamwidth_deg: _Positive = 5.2
+    range_resolution_m: _Positive = 2.93

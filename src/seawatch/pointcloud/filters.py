@@ -107,31 +107,45 @@ def statistical_outlier_mask(xyz, k: int = 8, std_ratio: float = 2.0) -> np.ndar
     return keep
 
 
-def voxel_downsample(xyz, voxel_size_m: float) -> np.ndarray:
+def voxel_downsample(xyz, voxel_size_m: float, *, assume_finite: bool = False) -> np.ndarray:
     """Indices (sorted) of one point per occupied voxel of edge ``voxel_size_m``: the point
-    nearest its voxel's centroid. Non-finite rows are dropped; ``voxel_size_m <= 0`` keeps all."""
+    nearest its voxel's centroid (the lowest index on ties). Non-finite rows are dropped
+    (``assume_finite`` skips that check, e.g. for a :class:`PointCloud`); ``voxel_size_m <= 0``
+    keeps all. Column-wise (contiguous) arithmetic and one sort of the voxel keys."""
     p = _xyz(xyz)
-    ok = np.flatnonzero(np.isfinite(p).all(axis=1))
+    ok = np.arange(len(p)) if assume_finite else np.flatnonzero(np.isfinite(p).all(axis=1))
     if voxel_size_m <= 0 or len(ok) == 0:
         return ok
-    q = p[ok].astype(np.float64)
-    keys = np.floor(q / voxel_size_m).astype(np.int64)
-    keys -= keys.min(axis=0)
-    span = keys.max(axis=0) + 1
-    if np.prod(span.astype(float)) < 2**62:
-        flat = np.ravel_multi_index(keys.T, span)
-        _, inverse, counts = np.unique(flat, return_inverse=True, return_counts=True)
+    sub = p if len(ok) == len(p) else p[ok]
+    cols = [np.ascontiguousarray(sub[:, d], np.float64) for d in range(p.shape[1])]
+    inv = 1.0 / voxel_size_m
+    keys = []
+    for c in cols:
+        k = np.floor(c * inv).astype(np.int64)
+        k -= k.min()
+        keys.append(k)
+    span = [int(k.max()) + 1 for k in keys]
+    if float(np.prod(np.asarray(span, float))) < 2**62:
+        flat = keys[0]
+        for k, sp in zip(keys[1:], span[1:], strict=True):
+            flat = flat * sp + k
+        order = np.argsort(flat, kind="stable")  # ties keep the original (index) order
+        fs = flat[order]
     else:  # a huge extent: unique rows instead of a flat key
-        _, inverse, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
-        inverse = inverse.reshape(-1)
-    n_vox = len(counts)
-    centroid = np.empty((n_vox, q.shape[1]))
-    for d in range(q.shape[1]):
-        centroid[:, d] = np.bincount(inverse, q[:, d], n_vox) / counts
-    d2 = ((q - centroid[inverse]) ** 2).sum(axis=1)
-    order = np.lexsort((d2, inverse))  # by voxel, nearest first
-    first = order[np.r_[0, np.flatnonzero(np.diff(inverse[order])) + 1]]
-    return np.sort(ok[first])
+        _, inverse = np.unique(np.column_stack(keys), axis=0, return_inverse=True)
+        order = np.argsort(inverse.reshape(-1), kind="stable")
+        fs = inverse.reshape(-1)[order]
+    starts = np.r_[0, np.flatnonzero(fs[1:] != fs[:-1]) + 1]
+    counts = np.diff(np.r_[starts, len(order)])
+    seg = np.repeat(np.arange(len(starts)), counts)
+    d2 = np.zeros(len(order))
+    for c in cols:
+        cs = c[order]
+        d2 += (cs - (np.add.reduceat(cs, starts) / counts)[seg]) ** 2
+    best = np.minimum.reduceat(d2, starts)
+    cand = np.flatnonzero(d2 == best[seg])  # nearest to the centroid, first on ties
+    first = cand[np.r_[True, seg[cand[1:]] != seg[cand[:-1]]]]
+    return np.sort(ok[order[first]])
 
 
 def water_mask(xyz, level_m: float = 0.0, margin_m: float = 0.25, plane=None) -> np.ndarray:

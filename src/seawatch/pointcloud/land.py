@@ -81,15 +81,40 @@ class ChartMask:
         parts = g.geoms if hasattr(g, "geoms") else [g]
         return [np.asarray(p.exterior.coords) for p in parts if not p.is_empty]
 
-    def keep_mask(self, xyz, world_from_sensor: RigidTransform) -> np.ndarray:
-        """True for points (sensor frame) that are *not* on charted land."""
+    def keep_mask(self, xyz, world_from_sensor: RigidTransform, *, margin_per_range: float = 0.0,
+                  extra_margin_m: float = 0.0) -> np.ndarray:
+        """True for points (sensor frame) that are *not* on charted land.
+
+        ``margin_per_range`` / ``extra_margin_m`` grow the land by
+        ``margin_per_range * r + extra_margin_m`` for a point at horizontal range ``r`` from the
+        sensor (a radar's beam smearing: ``beamwidth / 2`` per metre plus a range cell)."""
         p = np.asarray(xyz, float)
         if len(p) == 0 or self.geometry.is_empty:
             return np.isfinite(p).all(axis=1) if len(p) else np.zeros(0, bool)
         ok = np.isfinite(p).all(axis=1)
         w = world_from_sensor.apply(np.where(ok[:, None], p, 0.0))
         on_land = shapely.contains_xy(self.geometry, w[:, 0], w[:, 1])
+        if margin_per_range > 0 or extra_margin_m > 0:
+            margin = margin_per_range * np.hypot(p[:, 0], p[:, 1]) + extra_margin_m
+            cand = np.flatnonzero(ok & ~on_land)
+            if len(cand):
+                # coarse prefilter: the land grown by the largest margin
+                big = self._grown(float(np.nanmax(margin[cand])))
+                cand = cand[shapely.contains_xy(big, w[cand, 0], w[cand, 1])]
+            if len(cand):
+                d = shapely.distance(self.geometry, shapely.points(w[cand, 0], w[cand, 1]))
+                on_land[cand[d <= margin[cand]]] = True
         return ok & ~on_land
+
+    def _grown(self, margin_m: float):
+        key = round(margin_m, 0) + 1.0  # cache by metre (rounded up)
+        cache = self.__dict__.setdefault("_grown_cache", {})
+        if key not in cache:
+            if len(cache) > 64:
+                cache.clear()
+            cache[key] = self.geometry.buffer(key, quad_segs=4)
+            shapely.prepare(cache[key])
+        return cache[key]
 
 
 def world_from_sensor_nav(nav, origin: LocalTangentPlane, base_from_sensor: RigidTransform):

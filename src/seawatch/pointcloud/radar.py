@@ -13,6 +13,16 @@ last ``n`` sweeps in the world frame and returns them in the newest sweep's fram
 Spokes that arrive as separate arrays go through :func:`sweep_from_spokes`, which rejects
 spokes of a wrong length with an error naming the spoke (or pads/truncates them to the
 expected length when asked), so a malformed spoke never crashes the pipeline downstream.
+
+CFAR (:func:`cfar_mask`): sea clutter is far above the receiver noise near the radar, so a
+fixed intensity threshold passes thousands of clutter cells. A cell-averaging CFAR along
+range compares each cell's *power* (intensities are log-compressed: ``P = 10^(I k / 10)``
+with ``k`` dB per count) with ``alpha`` times the mean power of ``training`` cells on each
+side beyond ``guard`` cells; ``alpha = N (Pfa^(-1/N) - 1)`` gives the false-alarm rate
+``Pfa`` for exponentially distributed (Rayleigh-amplitude) clutter with ``N`` training
+cells (fewer at the ends of a spoke; the formula uses the actual count). ``go`` / ``so``
+use the greater / smaller of the two one-sided means (clutter edges / closely spaced
+targets) with ``N`` = one side. Only cells that pass the fixed threshold are tested.
 """
 
 from __future__ import annotations
@@ -26,7 +36,8 @@ import numpy as np
 
 from seawatch.types import PointCloud, RadarSweep
 
-__all__ = ["ConstantTwist", "spokes_to_cloud", "sweep_from_spokes", "SweepAccumulator"]
+__all__ = ["ConstantTwist", "spokes_to_cloud", "sweep_from_spokes", "SweepAccumulator",
+           "cfar_mask", "ca_cfar_scale"]
 
 PoseAt = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
 
@@ -82,6 +93,58 @@ def sweep_from_spokes(spokes, azimuths, spoke_stamps_ns, *, stamp_ns: int, senso
                       range_resolution_m, np.asarray(spoke_stamps_ns, np.int64))
 
 
+def ca_cfar_scale(pfa: float, n_training) -> np.ndarray:
+    """CA-CFAR power factor ``alpha = N (Pfa^(-1/N) - 1)`` for ``N`` training cells."""
+    n = np.maximum(np.asarray(n_training, np.float64), 1.0)
+    return n * (np.power(float(pfa), -1.0 / n) - 1.0)
+
+
+def cfar_mask(intensities, s_idx, j_idx, *, guard_cells: int = 3, training_cells: int = 16,
+              pfa: float = 1e-3, method: str = "ca", scale: float | None = None,
+              db_per_count: float = 64.0 / 255.0) -> np.ndarray:
+    """CFAR decision (see the module docstring) for the cells ``(s_idx, j_idx)`` of an
+    ``S x R`` intensity array: True where the cell exceeds its local clutter estimate.
+    A cell with no training cell at all (a spoke shorter than the guard) passes."""
+    inten = np.asarray(intensities)
+    s_idx = np.asarray(s_idx, np.int64)
+    j_idx = np.asarray(j_idx, np.int64)
+    if method == "none" or len(s_idx) == 0:
+        return np.ones(len(s_idx), bool)
+    if method not in ("ca", "go", "so"):
+        raise ValueError(f"cfar method: expected 'none', 'ca', 'go' or 'so', got {method!r}")
+    if guard_cells < 0 or training_cells < 1:
+        raise ValueError("cfar: needs guard_cells >= 0 and training_cells >= 1")
+    k = float(db_per_count) / 10.0
+    if inten.dtype == np.uint8:
+        power = (10.0 ** (np.arange(256) * k)).astype(np.float32)[inten]
+    else:
+        power = np.power(10.0, inten.astype(np.float32) * np.float32(k))
+    n_s, n_r = power.shape
+    csum = np.zeros((n_s, n_r + 1), np.float64)
+    np.cumsum(power, axis=1, out=csum[:, 1:])
+    flat = csum.reshape(-1)
+    base = s_idx * (n_r + 1)
+    g, t = int(guard_cells), int(training_cells)
+    a1, b1 = np.clip(j_idx - g - t, 0, n_r), np.clip(j_idx - g, 0, n_r)
+    a2, b2 = np.clip(j_idx + g + 1, 0, n_r), np.clip(j_idx + g + t + 1, 0, n_r)
+    sum_l, n_l = flat[base + b1] - flat[base + a1], b1 - a1
+    sum_r, n_r_ = flat[base + b2] - flat[base + a2], b2 - a2
+    n_all = n_l + n_r_
+    cut = power[s_idx, j_idx]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        if method == "ca":
+            level, n_eff = (sum_l + sum_r) / n_all, n_all
+        else:
+            m_l = np.where(n_l > 0, sum_l / n_l, np.nan)
+            m_r = np.where(n_r_ > 0, sum_r / n_r_, np.nan)
+            level = np.fmax(m_l, m_r) if method == "go" else np.fmin(m_l, m_r)
+            n_eff = np.where(method == "go", np.maximum(n_l, n_r_), np.minimum(
+                np.where(n_l > 0, n_l, t), np.where(n_r_ > 0, n_r_, t)))
+        alpha = float(scale) if scale is not None else ca_cfar_scale(pfa, n_eff)
+        keep = cut > alpha * level
+    return keep | (n_all == 0)
+
+
 def _compensate(xy: np.ndarray, spoke_of_point: np.ndarray, stamps_ns: np.ndarray,
                 ref_ns: int, pose_at: PoseAt) -> np.ndarray:
     uniq, inv = np.unique(stamps_ns[spoke_of_point], return_inverse=True)
@@ -97,8 +160,13 @@ def _compensate(xy: np.ndarray, spoke_of_point: np.ndarray, stamps_ns: np.ndarra
 def spokes_to_cloud(sweep: RadarSweep, intensity_threshold: float = 40.0, *,
                     azimuth_offset_rad: float = 0.0, min_range_m: float = 0.0,
                     max_range_m: float = math.inf, pose_at: PoseAt | None = None,
-                    reference_stamp_ns: int | None = None) -> PointCloud:
+                    reference_stamp_ns: int | None = None, cfar: dict | None = None,
+                    cell_fields: dict | None = None) -> PointCloud:
     """Cells at or above ``intensity_threshold`` as a cloud (z = 0) in the radar frame.
+
+    ``cfar``: keyword arguments of :func:`cfar_mask` (e.g. ``{"method": "ca", "pfa": 1e-3}``);
+    cells must then also pass the CFAR test. ``cell_fields``: extra ``S x R`` arrays whose
+    values at the kept cells become point fields (e.g. simulated ``object_id``).
 
     Fields: ``intensity`` (float32), ``spoke`` (int32), ``t_offset`` (float32 s after the
     reference stamp). With ``pose_at`` every spoke is moved into the radar frame at
@@ -116,6 +184,9 @@ def spokes_to_cloud(sweep: RadarSweep, intensity_threshold: float = 40.0, *,
         sub = inten[:, j0:j1]
         s_idx, j_idx = np.nonzero(sub >= intensity_threshold)
         j_idx = j_idx + j0
+        if cfar is not None:
+            k = cfar_mask(inten, s_idx, j_idx, **cfar)
+            s_idx, j_idx = s_idx[k], j_idx[k]
     az = sweep.azimuths + azimuth_offset_rad
     r = ranges[j_idx]
     xy = np.column_stack([r * np.cos(az)[s_idx], r * np.sin(az)[s_idx]])
@@ -128,6 +199,11 @@ def spokes_to_cloud(sweep: RadarSweep, intensity_threshold: float = 40.0, *,
         "spoke": s_idx.astype(np.int32),
         "t_offset": ((sweep.spoke_stamps_ns[s_idx] - ref) * 1e-9).astype(np.float32),
     }
+    for name, grid in (cell_fields or {}).items():
+        grid = np.asarray(grid)
+        if grid.shape != inten.shape:
+            raise ValueError(f"cell_fields[{name!r}]: expected shape {inten.shape}, got {grid.shape}")
+        fields[name] = grid[s_idx, j_idx]
     return PointCloud(ref, sweep.sensor, sweep.frame_id, xyz, fields)
 
 

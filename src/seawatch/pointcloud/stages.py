@@ -42,6 +42,7 @@ def radar_processing_from_sensor(sensor) -> RadarProcessingConfig:
         max_range_m=sensor.max_range_m, intensity_threshold=sensor.intensity_threshold,
         range_sigma_m=sensor.range_resolution_m / 2,
         bearing_sigma_rad=max(1e-3, 0.25 * sensor.horizontal_beamwidth_deg * 3.14159265 / 180),
+        beamwidth_deg=sensor.horizontal_beamwidth_deg, range_resolution_m=sensor.range_resolution_m,
     )
 
 

@@ -141,8 +141,10 @@ class RecordResult:
         return self.path.stat().st_size if self.path.exists() else 0
 
 
-def build_simulators(world) -> tuple[list[SensorSimulator], list[str]]:
+def build_simulators(world, with_masks: bool = False) -> tuple[list[SensorSimulator], list[str]]:
     """One simulator per enabled sensor of ``world.config``, in config order.
+
+    ``with_masks``: cameras also render their ground-truth masks (semantic, reflection, instance).
 
     A sensor type whose simulator module (or class) does not exist yet is skipped; the second
     return value lists a warning for each skipped sensor. Errors inside an existing simulator
@@ -168,7 +170,7 @@ def build_simulators(world) -> tuple[list[SensorSimulator], list[str]]:
         if cls is None:
             skipped.append(f"sensor {cfg.name!r} ({cfg.type}): {module_name}.{class_name} does not exist yet; skipped")
             continue
-        sims.append(cls(world, cfg))
+        sims.append(cls(world, cfg, masks=True) if with_masks and cfg.type == "camera" else cls(world, cfg))
     return sims, skipped
 
 
@@ -456,7 +458,7 @@ def record(world, out_path, sensors: Sequence[SensorSimulator] | None = None,
         raise ValueError(f"jpeg_quality: must be in 1..100, got {jpeg_quality}")
     warnings: list[str] = []
     if sensors is None:
-        sims, skipped = build_simulators(world)
+        sims, skipped = build_simulators(world, with_masks)
         warnings.extend(skipped)
     else:
         sims = list(sensors)

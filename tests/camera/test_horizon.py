@@ -1,0 +1,154 @@
+"""Tests of seawatch.camera.horizon: every method on synthetic and simulated frames, the real IR
+set (skipped when absent), degenerate inputs, the SVM model round trip, IMU fusion, the filter."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from seawatch.camera import ImageError
+from seawatch.camera.horizon import (
+    HorizonEstimate,
+    HorizonFilter,
+    SvmModel,
+    detect_horizon,
+    train_svm,
+)
+from seawatch.eval.horizon import evaluate, labelled_images, line_errors, simulated_frames
+from seawatch.geometry.horizon import HorizonLine
+
+IR_DIR = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "horizon-ir"
+
+
+def synthetic(theta_deg=2.0, v_centre=100.0, w=320, h=240, seed=0):
+    """Bright blue sky above a darker textured sea, split by a known line."""
+    rng = np.random.default_rng(seed)
+    t = np.radians(theta_deg)
+    uc = (w - 1) / 2.0
+    line = HorizonLine(t, -uc * np.sin(t) + v_centre * np.cos(t))
+    vv, uu = np.mgrid[0:h, 0:w]
+    sea = line.signed_distance(uu, vv) > 0
+    img = np.empty((h, w, 3), np.float32)
+    img[:] = (170, 190, 220)
+    img[sea] = (40, 70, 80)
+    img += rng.normal(0, 4, img.shape) * sea[..., None]
+    return np.clip(img, 0, 255).astype(np.uint8), line
+
+
+@pytest.fixture(scope="module")
+def sim_frames():
+    return list(simulated_frames("open-sea", 3, "cloudy", 3))
+
+
+@pytest.mark.parametrize("method", ["ettinger", "gradient", "hough"])
+def test_synthetic_line_is_found(method):
+    img, line = synthetic()
+    est = detect_horizon(img, method=method)
+    assert isinstance(est, HorizonEstimate) and est.method == method
+    err = line_errors(est.line, line, img.shape[1], img.shape[0])
+    assert err["position_error_px"] < 2.0
+    assert err["angle_error_deg"] < 1.0
+    assert 0.0 < est.confidence <= 1.0
+
+
+def test_ettinger_gray_mode():
+    img, line = synthetic(theta_deg=-4.0, v_centre=150.0)
+    est = detect_horizon(img[..., 0], method="ettinger", mode="gray")
+    err = line_errors(est.line, line, img.shape[1], img.shape[0])
+    assert err["position_error_px"] < 2.0 and err["angle_error_deg"] < 1.0
+
+
+def test_simulated_frames_meet_accuracy(sim_frames):
+    r = evaluate(sim_frames, "gradient")
+    assert r["median_angle_error_deg"] < 0.3
+    assert r["median_position_error_frac"] < 0.005
+
+
+def test_imu_prediction_and_fusion(sim_frames):
+    r = evaluate(sim_frames, "imu", imu_sigma_rad=np.radians(0.1))
+    assert r["median_position_error_frac"] < 0.01
+    fused = evaluate(sim_frames, "imu", imu_sigma_rad=np.radians(0.3), image_method="gradient", image_kwargs={})
+    assert fused["median_position_error_px"] < 1.0
+    assert fused["method"] == "imu"
+
+
+def test_svm_train_save_load_detect(tmp_path, sim_frames):
+    model = train_svm([s.image for s in sim_frames[:2]], [s.line for s in sim_frames[:2]])
+    path = tmp_path / "svm.json"
+    model.save(path)
+    data = json.loads(path.read_text())  # plain JSON, no pickle
+    assert data["features"][0] == "r"
+    loaded = SvmModel.load(path)
+    np.testing.assert_allclose(loaded.weights, model.weights)
+    s = sim_frames[2]
+    est = detect_horizon(s.image, method="svm", model=loaded)
+    err = line_errors(est.line, s.line, s.image.shape[1], s.image.shape[0])
+    assert err["position_error_frac"] < 0.01 and err["angle_error_deg"] < 0.5
+    with pytest.raises(ValueError):
+        SvmModel.from_dict({"kind": "pickle"})
+
+
+@pytest.mark.skipif(not IR_DIR.is_dir(), reason=f"real infrared set not found at {IR_DIR}")
+def test_real_infrared_svm_beats_hough():
+    samples = list(labelled_images(IR_DIR, IR_DIR / "labels.jsonl", every=4))
+    train, test = samples[::2], samples[1::2]
+    model = train_svm([s.image for s in train], [s.line for s in train])
+    svm = evaluate(test, "svm", model=model)
+    hough = evaluate(test, "hough")
+    assert svm["median_position_error_frac"] < 0.5 * hough["median_position_error_frac"]
+    assert svm["median_position_error_frac"] < 0.02
+
+
+@pytest.mark.parametrize("method", ["ettinger", "gradient", "hough"])
+@pytest.mark.parametrize("value", [0, 255])
+def test_flat_images_have_zero_confidence(method, value):
+    img = np.full((120, 160, 3), value, np.uint8)
+    est = detect_horizon(img, method=method)
+    assert est.confidence == 0.0
+
+
+@pytest.mark.parametrize("bad", [
+    np.full((120, 160, 3), np.nan, np.float32),
+    np.zeros((8, 8, 3), np.uint8),
+    np.zeros((120, 160, 2), np.uint8),
+    np.zeros((4, 120, 160, 3), np.uint8),
+    np.zeros((0, 0), np.uint8),
+    np.array([["a"] * 20] * 20),
+])
+def test_bad_images_raise_clear_errors(bad):
+    with pytest.raises(ImageError):
+        detect_horizon(bad, method="ettinger")
+
+
+def test_non_rgb_inputs_are_accepted():
+    img, line = synthetic()
+    gray = img.mean(axis=2).astype(np.uint8)
+    rgba = np.dstack([img, np.full(img.shape[:2], 255, np.uint8)])
+    for x in (gray, rgba, img.astype(np.float32) / 255.0, img.astype(np.uint16) * 257):
+        est = detect_horizon(x, method="gradient")
+        assert line_errors(est.line, line, 320, 240)["position_error_px"] < 3.0
+
+
+def test_unknown_method_and_missing_model():
+    img, _ = synthetic()
+    with pytest.raises(ValueError):
+        detect_horizon(img, method="nope")
+    with pytest.raises(TypeError):
+        detect_horizon(img, method="svm")
+
+
+def test_temporal_filter_rejects_outlier():
+    f = HorizonFilter(320)
+    good = HorizonEstimate(HorizonLine(0.0, 100.0), 0.9, "x")
+    for _ in range(3):
+        out = f.update(good)
+    jump = HorizonEstimate(HorizonLine(0.0, 180.0), 0.9, "x")
+    out = f.update(jump)
+    assert abs(out.line.v_at(159.5) - 100.0) < 1e-6
+    assert out.confidence < 0.9
+    for _ in range(4):
+        out = f.update(jump)
+    assert abs(out.line.v_at(159.5) - 180.0) < 1e-6  # restarted after repeated outliers

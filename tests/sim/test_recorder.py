@@ -378,7 +378,7 @@ def test_cli_simulate_records_and_prints_a_summary(tmp_path, monkeypatch):
     from seawatch.sim import recorder
 
     monkeypatch.setattr(recorder, "build_simulators",
-                        lambda world: ([FakeImu(world, "imu"), FakeAis(world, "ais")], ["sensor 'x': skipped"]))
+                        lambda world, with_masks=False: ([FakeImu(world, "imu"), FakeAis(world, "ais")], ["sensor 'x': skipped"]))
     scenario = tmp_path / "tiny.yaml"
     scenario.write_text(yaml.safe_dump(tiny_scenario().model_dump(mode="json")))
     out = tmp_path / "run.mcap"

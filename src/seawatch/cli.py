@@ -38,6 +38,9 @@ def _mount_subcommands() -> None:
     eval_app.registered_commands.extend(horizon_eval_app.registered_commands)
     app.add_typer(eval_app, name="eval", help="Evaluate stages against ground truth (tracking, pointcloud, horizon).")
     app.add_typer(calibrate_app, name="calibrate", help="Camera, camera-lidar and radar-camera calibration.")
+    from seawatch.cli_mission import mission
+
+    app.command("mission")(mission)
 
 
 _mount_subcommands()

@@ -192,6 +192,7 @@ class World:
             math.radians(own.max_turn_rate_deg_s), self.duration_s + 1.0,
         )
         self._wave_motion = self._make_wave_motion(stream_rng(self.seed, "ship_motion"))
+        self._ownship_provider = None
 
         self.objects: list[WorldObject] = []
         for i, spec in enumerate(scenario.objects):
@@ -250,12 +251,26 @@ class World:
         arg = omega * t + phase
         return float(np.sum(amp * np.sin(arg))), float(np.sum(amp * omega * np.cos(arg)))
 
+    def set_ownship_provider(self, provider) -> None:
+        """Drive the own ship externally (closed-loop simulation, :mod:`seawatch.sim.closed_loop`).
+
+        ``provider(t) -> (x_m, y_m, yaw_rad, yaw_rate_rad_s, speed_mps)`` (ENU, yaw counter-
+        clockwise from east) replaces the scenario's waypoint path in :meth:`ownship`; the
+        wave-induced roll, pitch and heave are added as before. ``None`` restores the scenario
+        path. Sensors ask for times slightly after the latest command (a lidar scan covers
+        ``[t, t + 1 / rate)``), so a provider must extrapolate a little into the future.
+        """
+        self._ownship_provider = provider
+
     def ownship(self, t: float) -> OwnshipState:
-        x, y, yaw, yaw_rate = self._own.at(t)
+        if self._ownship_provider is None:
+            x, y, yaw, yaw_rate = self._own.at(t)
+            speed = self._own.speed
+        else:
+            x, y, yaw, yaw_rate, speed = (float(v) for v in self._ownship_provider(t))
         roll, roll_rate = self._wave("roll", t)
         pitch, pitch_rate = self._wave("pitch", t)
         heave, heave_rate = self._wave("heave", t)
-        speed = self._own.speed
         velocity = np.array([speed * math.cos(yaw), speed * math.sin(yaw), heave_rate])
         # Euler-rate to body-rate (REP 103 ZYX): w = [p, q, r]
         cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)

@@ -1,0 +1,313 @@
+"""Missions of the WAM-V field tests (usv-vision-lidar-fusion-wamv IV) on the perception map.
+
+Each mission looks at the :class:`~seawatch.mapping.PerceptionMap` every control cycle and
+returns a :class:`Command` (a goal waypoint, the heading and speed to steer now, done flag):
+
+* :class:`GateMission`: find the red and green posts of each gate (a red and a green post 4-14 m
+  apart), target the gate's midpoint, pass through along the gate's normal (red to port), then
+  look for the next gate ahead; done when no new gate shows up ``search_after_gate_m`` past the
+  last one;
+* :class:`ObstacleFieldMission`: cross the field to a goal without entering any safety radius;
+* :class:`CirclingMission`: circle the post of a given colour at a given radius, clockwise.
+
+All three steer through a :class:`Navigator`: A* on the map's occupancy grid
+(:func:`~seawatch.planning.astar.plan_path`), replanned when the map changes (``map.version``),
+the goal moves, or every ``replan_s``; pure-pursuit on the smoothed path; a CPA/velocity-obstacle
+guard for moving map entries (:mod:`seawatch.planning.cpa`). When the goal is unreachable with
+the safety radii (a buoy inside a gate), the planner falls back to the radii scaled by
+``fallback_radius_scale`` and says so in the command's ``note``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from seawatch.mapping.grid import rasterize_circles
+from seawatch.mapping.perception_map import PerceptionMap
+from seawatch.planning.astar import PlanResult, plan_path, segment_free
+from seawatch.planning.cpa import choose_velocity
+
+__all__ = ["Command", "Navigator", "GateMission", "ObstacleFieldMission", "CirclingMission", "make_mission"]
+
+
+@dataclass
+class Command:
+    heading_rad: float
+    speed_mps: float
+    waypoint: tuple[float, float] | None = None
+    done: bool = False
+    note: str = ""
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+def _free_goal(grid, goal: np.ndarray, tolerance_m: float):
+    """The free cell centre nearest to ``goal`` within ``tolerance_m`` (None: goal is free or
+    nothing free is near)."""
+    if not grid.contains(goal):
+        return None
+    r, c = grid.cell_of(goal)
+    if not grid.blocked[r, c]:
+        return None
+    k = int(math.ceil(tolerance_m / grid.cell_size_m))
+    r0, c0 = max(0, r - k), max(0, c - k)
+    window = grid.blocked[r0:r + k + 1, c0:c + k + 1]
+    rr, cc = np.nonzero(~window)
+    if len(rr) == 0:
+        return None
+    pts = grid.centres(rr + r0, cc + c0)
+    d = np.hypot(*(pts - goal).T)
+    i = int(np.argmin(d))
+    return pts[i] if d[i] <= tolerance_m else None
+
+
+class Navigator:
+    """Plan to a goal on the map and steer along the plan (see the module docstring)."""
+
+    def __init__(self, cruise_speed_mps: float = 2.0, lookahead_m: float = 3.0, replan_s: float = 2.0,
+                 window_margin_m: float = 30.0, fallback_radius_scale: float = 0.5,
+                 goal_tolerance_m: float = 4.0) -> None:
+        self.goal_tolerance_m = goal_tolerance_m
+        self.walls: list[tuple[np.ndarray, np.ndarray]] = []
+        self.cruise_speed_mps = cruise_speed_mps
+        self.lookahead_m = lookahead_m
+        self.replan_s = replan_s
+        self.window_margin_m = window_margin_m
+        self.fallback_radius_scale = fallback_radius_scale
+        self.plan: PlanResult | None = None
+        self._key = None
+        self._t_plan = -math.inf
+        self.replans = 0
+        self.grid = None
+
+    def _replan(self, t: float, pos: np.ndarray, goal: np.ndarray, world_map: PerceptionMap, stamp_ns: int) -> None:
+        m = self.window_margin_m
+        lo = np.minimum(pos, goal) - m
+        hi = np.maximum(pos, goal) + m
+        plan = grid = None
+        for scale in (1.0, 0.75, self.fallback_radius_scale):
+            grid = world_map.occupancy_grid(lo[0], lo[1], hi[0] - lo[0], hi[1] - lo[1], stamp_ns, radius_scale=scale)
+            for a, b in self.walls:  # virtual walls (the gate line outside its posts)
+                n = max(2, int(np.hypot(*(b - a)) / (0.5 * grid.cell_size_m)) + 1)
+                line = a + np.linspace(0, 1, n)[:, None] * (b - a)
+                rasterize_circles(grid, line, np.full(n, 0.75))
+            target = _free_goal(grid, goal, self.goal_tolerance_m)
+            plan = plan_path(grid, pos, goal if target is None else target)
+            if plan.ok:
+                if scale != 1.0:
+                    plan.status = f"fallback x{scale}:{plan.status}"
+                break
+        self.plan, self.grid = plan, grid
+        self._t_plan = t
+        self.replans += 1
+
+    def steer(self, t: float, pos, yaw: float, goal, world_map: PerceptionMap, stamp_ns: int,
+              speed_mps: float | None = None) -> Command:
+        pos, goal = np.asarray(pos, float)[:2], np.asarray(goal, float)[:2]
+        speed = self.cruise_speed_mps if speed_mps is None else speed_mps
+        key = (world_map.version, round(goal[0], 1), round(goal[1], 1), len(self.walls))
+        path_blocked = (self.plan is not None and self.plan.ok and self.grid is not None
+                        and not segment_free(self.grid, pos, self._carrot(pos)))
+        if key != self._key or t - self._t_plan >= self.replan_s or path_blocked or self.plan is None:
+            self._replan(t, pos, goal, world_map, stamp_ns)
+            self._key = key
+        target = self._carrot(pos) if self.plan is not None and self.plan.ok else goal
+        heading = math.atan2(target[1] - pos[1], target[0] - pos[0])
+        # slow down for sharp turns and near the goal
+        turn = abs(_wrap(heading - yaw))
+        speed *= max(0.35, math.cos(min(turn, math.pi / 2)))
+        speed = min(speed, max(0.6, 0.5 * float(np.hypot(*(goal - pos)))))
+        # CPA guard against moving map entries
+        xy, radii, entries = world_map.positions_at(stamp_ns)
+        moving = [i for i, e in enumerate(entries) if e.speed_mps > world_map.config.moving_speed_mps]
+        note = "" if self.plan is None else self.plan.status
+        if moving:
+            vel = np.array([entries[i].velocity_enu for i in moving])
+            heading, speed, clear = choose_velocity(pos, heading, speed, xy[moving], vel, radii[moving] + 1.0)
+            if not clear:
+                note += " cpa-slow"
+        return Command(heading, speed, (float(target[0]), float(target[1])), False, note)
+
+    def _carrot(self, pos: np.ndarray) -> np.ndarray:
+        """The point ``lookahead_m`` along the path beyond the projection of ``pos``."""
+        path = self.plan.path
+        if len(path) < 2:
+            return path[-1]
+        seg = np.diff(path, axis=0)
+        lengths = np.maximum(np.hypot(seg[:, 0], seg[:, 1]), 1e-9)
+        rel = pos - path[:-1]
+        s = np.clip(np.sum(rel * seg, axis=1) / lengths**2, 0.0, 1.0)
+        proj = path[:-1] + s[:, None] * seg
+        d = np.hypot(*(proj - pos).T)
+        i = int(np.argmin(d))
+        cum = np.concatenate([[0.0], np.cumsum(lengths)])
+        target_s = cum[i] + s[i] * lengths[i] + self.lookahead_m
+        if target_s >= cum[-1]:
+            return path[-1]
+        j = min(int(np.searchsorted(cum, target_s, side="right") - 1), len(seg) - 1)
+        return path[j] + (target_s - cum[j]) / lengths[j] * seg[j]
+
+
+class GateMission:
+    """Pass through every red/green gate in turn (WAM-V paper IV, Fig. 23a)."""
+
+    def __init__(self, navigator: Navigator | None = None, min_width_m: float = 4.0, max_width_m: float = 14.0,
+                 pass_beyond_m: float = 6.0, search_after_gate_m: float = 12.0, search_step_m: float = 15.0) -> None:
+        self.nav = navigator or Navigator(cruise_speed_mps=2.5)
+        self.min_width_m, self.max_width_m = min_width_m, max_width_m
+        self.pass_beyond_m = pass_beyond_m
+        self.search_after_gate_m = search_after_gate_m
+        self.search_step_m = search_step_m
+        self.passed: list[np.ndarray] = []  # midpoints of passed gates
+        self.direction: np.ndarray | None = None
+        self.active: tuple[np.ndarray, np.ndarray] | None = None  # (midpoint, normal)
+        self.done = False
+
+    def gates(self, world_map: PerceptionMap) -> list[tuple[np.ndarray, np.ndarray, float]]:
+        """``[(midpoint, unit normal (red to port), width)]`` of the red/green pairs on the map."""
+        reds = [e.xy for e in world_map.entries.values() if e.label == "post_red"]
+        greens = [e.xy for e in world_map.entries.values() if e.label == "post_green"]
+        out = []
+        used = set()
+        pairs = sorted(((float(np.hypot(*(g - r))), i, j) for i, r in enumerate(reds) for j, g in enumerate(greens)))
+        for w, i, j in pairs:
+            if not (self.min_width_m <= w <= self.max_width_m) or ("r", i) in used or ("g", j) in used:
+                continue
+            used |= {("r", i), ("g", j)}
+            d = (greens[j] - reds[i]) / w
+            out.append(((reds[i] + greens[j]) / 2, np.array([-d[1], d[0]]), w))
+        return out
+
+    def _width(self, world_map: PerceptionMap, mid: np.ndarray) -> float:
+        best = min(self.gates(world_map), key=lambda g: float(np.hypot(*(g[0] - mid))), default=None)
+        return 6.0 if best is None else best[2]
+
+    def step(self, t: float, pos, yaw: float, world_map: PerceptionMap, stamp_ns: int) -> Command:
+        pos = np.asarray(pos, float)[:2]
+        if self.direction is None:
+            self.direction = np.array([math.cos(yaw), math.sin(yaw)])
+        if self.done:
+            return Command(yaw, 0.0, None, True, "done")
+        if self.active is not None:
+            mid, normal = self.active
+            # refresh the active gate from the map (its posts are re-measured as we approach)
+            for m2, n2, _ in self.gates(world_map):
+                if np.hypot(*(m2 - mid)) < 3.0:
+                    mid, normal = m2, n2
+                    self.active = (mid, normal)
+            along = np.array([normal[1], -normal[0]])
+            if (float(np.dot(pos - mid, normal)) > 2.0  # crossed the gate line between the posts
+                    and abs(float(np.dot(pos - mid, along))) < 0.5 * self._width(world_map, mid) + 3.0):
+                self.passed.append(mid)
+                self.direction = normal
+                self.active = None
+                self.nav.walls = []
+        if self.active is None:
+            candidates = [(m, n) for m, n, _ in self.gates(world_map)
+                          if float(np.dot(m - pos, self.direction)) > 2.0
+                          and all(np.hypot(*(m - p)) > 5.0 for p in self.passed)]
+            if candidates:
+                self.active = min(candidates, key=lambda c: float(np.hypot(*(c[0] - pos))))
+        if self.active is not None:
+            mid, normal = self.active
+            along = np.array([normal[1], -normal[0]])  # red -> green
+            half = 0.5 * self._width(world_map, mid)
+            self.nav.walls = [(mid + along * (half + 1.0), mid + along * (half + 80.0)),
+                              (mid - along * (half + 1.0), mid - along * (half + 80.0))]
+            goal = mid + normal * self.pass_beyond_m
+            cmd = self.nav.steer(t, pos, yaw, goal, world_map, stamp_ns)
+            cmd.note = f"gate {len(self.passed) + 1} " + cmd.note
+            return cmd
+        # no gate in sight: after the last gate, finish; before any, search ahead
+        anchor = self.passed[-1] if self.passed else None
+        if anchor is not None and float(np.dot(pos - anchor, self.direction)) > self.search_after_gate_m:
+            self.done = True
+            return Command(yaw, 0.0, None, True, "done: no further gate")
+        goal = pos + self.direction * self.search_step_m
+        cmd = self.nav.steer(t, pos, yaw, goal, world_map, stamp_ns, speed_mps=1.5)
+        cmd.note = "search " + cmd.note
+        return cmd
+
+
+class ObstacleFieldMission:
+    """Cross the field to ``goal`` without entering any safety radius (Fig. 23b)."""
+
+    def __init__(self, goal=(0.0, 70.0), navigator: Navigator | None = None, arrive_m: float = 3.0) -> None:
+        self.goal = np.asarray(goal, float)
+        self.nav = navigator or Navigator(cruise_speed_mps=2.0)
+        self.arrive_m = arrive_m
+        self.done = False
+
+    def step(self, t: float, pos, yaw: float, world_map: PerceptionMap, stamp_ns: int) -> Command:
+        pos = np.asarray(pos, float)[:2]
+        if self.done or np.hypot(*(self.goal - pos)) < self.arrive_m:
+            self.done = True
+            return Command(yaw, 0.0, None, True, "done: goal reached")
+        return self.nav.steer(t, pos, yaw, self.goal, world_map, stamp_ns)
+
+
+class CirclingMission:
+    """Circle the post of ``colour`` once at ``radius_m``, clockwise seen from above."""
+
+    def __init__(self, colour: str, radius_m: float = 7.0, laps: float = 1.0, navigator: Navigator | None = None,
+                 lead_deg: float = 35.0) -> None:
+        self.label = f"post_{colour}"
+        self.radius_m = radius_m
+        self.laps = laps
+        self.nav = navigator or Navigator(cruise_speed_mps=2.0, lookahead_m=3.0, replan_s=1.0)
+        self.lead = math.radians(lead_deg)
+        self.swept = 0.0
+        self._last_angle: float | None = None
+        self.done = False
+        self.centre: np.ndarray | None = None
+
+    def step(self, t: float, pos, yaw: float, world_map: PerceptionMap, stamp_ns: int) -> Command:
+        pos = np.asarray(pos, float)[:2]
+        if self.done:
+            return Command(yaw, 0.0, None, True, "done")
+        posts = [e for e in world_map.entries.values() if e.label == self.label]
+        if posts:
+            self.centre = min(posts, key=lambda e: e.hits * -1).xy
+        if self.centre is None:  # search ahead
+            goal = pos + 12.0 * np.array([math.cos(yaw), math.sin(yaw)])
+            cmd = self.nav.steer(t, pos, yaw, goal, world_map, stamp_ns, speed_mps=1.5)
+            cmd.note = "search " + cmd.note
+            return cmd
+        rel = pos - self.centre
+        dist = float(np.hypot(*rel))
+        angle = math.atan2(rel[1], rel[0])
+        on_circle = abs(dist - self.radius_m) < 2.5
+        if on_circle or self._last_angle is not None:
+            if self._last_angle is not None:
+                self.swept += -_wrap(angle - self._last_angle)  # clockwise positive
+            self._last_angle = angle
+        if self.swept >= 2 * math.pi * self.laps:
+            self.done = True
+            return Command(yaw, 0.0, None, True, "done: circled")
+        goal_angle = angle - self.lead  # clockwise lead point on the circle
+        goal = self.centre + self.radius_m * np.array([math.cos(goal_angle), math.sin(goal_angle)])
+        cmd = self.nav.steer(t, pos, yaw, goal, world_map, stamp_ns, speed_mps=1.8)
+        cmd.note = f"circle {math.degrees(self.swept):.0f} deg " + cmd.note
+        return cmd
+
+
+def make_mission(name: str, scenario=None, **kwargs):
+    """The mission for a preset: ``gate``, ``obstacle-field`` (goal from the scenario's last
+    waypoint), ``circling`` (colour of the scenario's post)."""
+    if name == "gate":
+        return GateMission(**kwargs)
+    if name == "obstacle-field":
+        goal = tuple(scenario.ownship.waypoints[-1]) if scenario is not None and scenario.ownship.waypoints else (0.0, 70.0)
+        return ObstacleFieldMission(goal=goal, **kwargs)
+    if name == "circling":
+        colour = "red"
+        if scenario is not None:
+            posts = [o.type for o in scenario.objects if o.type.startswith("post_")]
+            colour = posts[0].split("_", 1)[1] if posts else colour
+        return CirclingMission(colour, **kwargs)
+    raise ValueError(f"unknown mission {name!r}; available: gate, obstacle-field, circling")

@@ -1,0 +1,153 @@
+"""Reactive output: bearing sector scores and the MAVLink OBSTACLE_DISTANCE message.
+
+visual-reactive-collision-avoidance, module III ("Navigation output"): rather than treating
+obstacles individually, divide the view into sectors; each identified obstacle contributes to
+the score of its sectors in a weighted average, and regions that score consistently over an
+interval are threatening. Here an obstacle covers the sectors its safety circle subtends, its
+weight is ``1 - r / max_range`` (near obstacles count more), and :class:`SectorScorer`
+averages exponentially over time (the "consistently appear over an interval" of the slides).
+
+The same sectors, as the nearest distance per sector, are what ArduPilot's proximity library
+reads from MAVLink ``OBSTACLE_DISTANCE`` (#330, common.xml): 72 ``uint16`` distances in cm,
+``increment``/``increment_f`` degrees per sector, ``angle_offset`` of the first sector in
+degrees clockwise from the bow, ``frame`` ``MAV_FRAME_BODY_FRD`` (12), ``max_distance + 1``
+meaning "no obstacle" and ``UINT16_MAX`` "unknown". :func:`encode_obstacle_distance` packs a
+MAVLink 2 frame itself (checked byte for byte against pymavlink in the tests when that optional
+extra is installed); :func:`obstacle_distance_pymavlink` uses pymavlink lazily.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+
+import numpy as np
+
+__all__ = ["sector_scores", "SectorScorer", "sector_distances", "encode_obstacle_distance",
+           "obstacle_distance_pymavlink", "OBSTACLE_DISTANCE_ID", "OBSTACLE_DISTANCE_CRC_EXTRA"]
+
+OBSTACLE_DISTANCE_ID = 330
+OBSTACLE_DISTANCE_CRC_EXTRA = 23
+MAV_FRAME_BODY_FRD = 12
+MAV_DISTANCE_SENSOR_LASER = 0
+UINT16_MAX = 65535
+
+
+def _sector_edges(n_sectors: int, fov_deg: float) -> np.ndarray:
+    return np.linspace(-fov_deg / 2.0, fov_deg / 2.0, n_sectors + 1)
+
+
+def _relative_bearings(rel_xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Clockwise-from-bow bearings (deg) and ranges of ``base_link`` points (x fwd, y left)."""
+    rel_xy = np.asarray(rel_xy, float).reshape(-1, 2)
+    return -np.degrees(np.arctan2(rel_xy[:, 1], rel_xy[:, 0])), np.hypot(rel_xy[:, 0], rel_xy[:, 1])
+
+
+def sector_scores(rel_xy, radii_m=None, n_sectors: int = 16, fov_deg: float = 90.0,
+                  max_range_m: float = 50.0) -> np.ndarray:
+    """Score in [0, 1] per sector (index 0 = leftmost, bearings clockwise from the bow) of the
+    obstacles at ``rel_xy`` (``base_link``), each covering the sectors its ``radii_m`` circle
+    subtends, weighted ``1 - range / max_range``; the score is the largest weight in a sector."""
+    bearing, rng = _relative_bearings(rel_xy)
+    radii = np.zeros(len(rng)) if radii_m is None else np.asarray(radii_m, float).reshape(-1)
+    edges = _sector_edges(n_sectors, fov_deg)
+    scores = np.zeros(n_sectors)
+    for b, r, rad in zip(bearing, rng, radii, strict=True):
+        if r > max_range_m:
+            continue
+        half = 90.0 if r <= rad else math.degrees(math.asin(min(1.0, rad / max(r, 1e-6))))
+        w = 1.0 - max(0.0, r - rad) / max_range_m
+        hit = (edges[1:] >= b - half) & (edges[:-1] <= b + half)
+        scores[hit] = np.maximum(scores[hit], w)
+    return scores
+
+
+class SectorScorer:
+    """Exponential average of :func:`sector_scores` over time (``time_constant_s``)."""
+
+    def __init__(self, n_sectors: int = 16, fov_deg: float = 90.0, max_range_m: float = 50.0,
+                 time_constant_s: float = 1.0) -> None:
+        self.n_sectors, self.fov_deg, self.max_range_m = n_sectors, fov_deg, max_range_m
+        self.time_constant_s = time_constant_s
+        self.scores = np.zeros(n_sectors)
+        self._t: float | None = None
+
+    def update(self, t_s: float, rel_xy, radii_m=None) -> np.ndarray:
+        now = sector_scores(rel_xy, radii_m, self.n_sectors, self.fov_deg, self.max_range_m)
+        a = 1.0 if self._t is None else 1.0 - math.exp(-max(0.0, t_s - self._t) / self.time_constant_s)
+        self.scores = (1 - a) * self.scores + a * now
+        self._t = t_s
+        return self.scores
+
+
+def sector_distances(rel_xy, radii_m=None, n_sectors: int = 72, fov_deg: float = 360.0,
+                     max_range_m: float = 60.0) -> np.ndarray:
+    """Nearest obstacle surface distance (m) per sector (index 0 at ``-fov/2`` clockwise from
+    the bow); ``inf`` where a sector holds none."""
+    bearing, rng = _relative_bearings(rel_xy)
+    radii = np.zeros(len(rng)) if radii_m is None else np.asarray(radii_m, float).reshape(-1)
+    edges = _sector_edges(n_sectors, fov_deg)
+    out = np.full(n_sectors, np.inf)
+    for b, r, rad in zip(bearing, rng, radii, strict=True):
+        half = 180.0 if r <= rad else math.degrees(math.asin(min(1.0, rad / max(r, 1e-6))))
+        d = max(0.0, r - rad)
+        for shift in (-360.0, 0.0, 360.0):
+            hit = (edges[1:] >= b + shift - half) & (edges[:-1] <= b + shift + half)
+            out[hit] = np.minimum(out[hit], d)
+    return out
+
+
+def _obstacle_distance_fields(distances_m, fov_deg, min_distance_m, max_distance_m):
+    d = np.asarray(distances_m, float).reshape(-1)
+    if len(d) > 72:
+        raise ValueError(f"OBSTACLE_DISTANCE holds at most 72 sectors, got {len(d)}")
+    max_cm = int(round(max_distance_m * 100))
+    cm = np.where(np.isfinite(d), np.clip(np.round(d * 100), 0, max_cm), max_cm + 1).astype(int)
+    cm = np.concatenate([cm, np.full(72 - len(d), UINT16_MAX, int)])
+    increment_f = fov_deg / len(d)
+    angle_offset = -fov_deg / 2.0 + increment_f / 2.0  # centre of the first sector
+    return [int(v) for v in cm], increment_f, angle_offset, int(round(min_distance_m * 100)), max_cm
+
+
+def _x25(data: bytes, crc: int = 0xFFFF) -> int:
+    for byte in data:
+        tmp = byte ^ (crc & 0xFF)
+        tmp = (tmp ^ (tmp << 4)) & 0xFF
+        crc = ((crc >> 8) ^ (tmp << 8) ^ (tmp << 3) ^ (tmp >> 4)) & 0xFFFF
+    return crc
+
+
+def encode_obstacle_distance(distances_m, time_usec: int, fov_deg: float = 360.0,
+                             min_distance_m: float = 0.5, max_distance_m: float = 60.0,
+                             seq: int = 0, system_id: int = 1, component_id: int = 196) -> bytes:
+    """A MAVLink 2 ``OBSTACLE_DISTANCE`` frame (bytes) of ``distances_m`` (<= 72 sectors, the
+    first at ``-fov/2`` clockwise from the bow; ``inf`` = no obstacle). Field order on the wire
+    is that of MAVLink: base fields sorted by type size, then the extensions; trailing zero
+    bytes of the payload are truncated (MAVLink 2)."""
+    cm, increment_f, angle_offset, min_cm, max_cm = _obstacle_distance_fields(
+        distances_m, fov_deg, min_distance_m, max_distance_m)
+    increment = min(255, int(round(increment_f)))
+    payload = struct.pack("<Q72HHHBBffB", int(time_usec), *cm, min_cm, max_cm, MAV_DISTANCE_SENSOR_LASER,
+                          increment, increment_f, angle_offset, MAV_FRAME_BODY_FRD)
+    payload = payload.rstrip(b"\x00") or b"\x00"
+    header = struct.pack("<BBBBBBBHB", 0xFD, len(payload), 0, 0, seq & 0xFF, system_id, component_id,
+                         OBSTACLE_DISTANCE_ID & 0xFFFF, OBSTACLE_DISTANCE_ID >> 16)
+    crc = _x25(header[1:] + payload)
+    crc = _x25(bytes([OBSTACLE_DISTANCE_CRC_EXTRA]), crc)
+    return header + payload + struct.pack("<H", crc)
+
+
+def obstacle_distance_pymavlink(distances_m, time_usec: int, fov_deg: float = 360.0,
+                                min_distance_m: float = 0.5, max_distance_m: float = 60.0,
+                                seq: int = 0, system_id: int = 1, component_id: int = 196) -> bytes:
+    """The same frame built with pymavlink (optional extra ``pymavlink``; ImportError if absent)."""
+    from pymavlink.dialects.v20 import common as mavlink2
+
+    cm, increment_f, angle_offset, min_cm, max_cm = _obstacle_distance_fields(
+        distances_m, fov_deg, min_distance_m, max_distance_m)
+    mav = mavlink2.MAVLink(None, srcSystem=system_id, srcComponent=component_id)
+    mav.seq = seq
+    msg = mavlink2.MAVLink_obstacle_distance_message(
+        int(time_usec), MAV_DISTANCE_SENSOR_LASER, cm, min(255, int(round(increment_f))), min_cm, max_cm,
+        increment_f, angle_offset, MAV_FRAME_BODY_FRD)
+    return bytes(msg.pack(mav))

@@ -1,0 +1,404 @@
+"""Closed-loop missions in simulation: the own ship follows the planner's commands.
+
+Loop (control at ``control_hz``, 10 Hz): the :class:`~seawatch.sim.boat.BoatModel` integrates
+the last heading/speed command; the :class:`~seawatch.sim.world.World` is driven by it through
+:meth:`World.set_ownship_provider`; the perception runs on what the sensors see; the
+:class:`~seawatch.mapping.PerceptionMap` is updated; the mission returns the next command.
+
+Perception modes (what is real and what is ground truth):
+
+* ``truth`` (perfect perception): every object within the lidar's range (50 m used) and
+  horizontal field of view (+-45 deg on the WAM-V) is given to the map at its true position,
+  with its true simulator type as the class (so posts have their true colour).
+* ``pipeline``: the simulated VLP-16 (:class:`~seawatch.sim.lidar.LidarSimulator`, 10 Hz,
+  noise, dropouts, spray) -> :class:`~seawatch.pointcloud.LidarObstacleDetector` -> the
+  :class:`~seawatch.tracking.tracker.Tracker` (world ENU) -> map. Class: from the lidar cluster
+  only (height >= ``post_min_height_m`` -> ``post``, else ``buoy``: the conservative 5 m
+  radius, as a small sphere and a buoy are not told apart). Colour of a post: from the simulated
+  camera image (rendered at ``camera_hz``, 2 Hz, at half resolution): the confirmed track is
+  projected into the image and the pixels of a window covering the post (0.2-1.5 m above the
+  water) are counted as red / green / white by simple RGB rules (:func:`classify_colour`); the
+  majority over frames wins. Nothing from the ground truth enters this mode. The own-ship pose
+  (position and heading) given to the detector, the tracker and the map is the simulator's true
+  pose (an ideal INS/GNSS; GNSS noise is not modelled here).
+
+Scoring (always from the ground truth): collision = the own-ship centre within the object's
+bounding radius plus half the beam; safety violation = the centre within the object's safety
+radius (the map config's radius of its true class); clearance = centre distance minus the
+object's bounding radius; success per mission in :func:`_score`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from seawatch.mapping import MapConfig, MapObservation, PerceptionMap, safety_class
+from seawatch.planning.missions import make_mission
+from seawatch.sim.boat import BoatModel, BoatParams
+
+__all__ = ["MissionOutcome", "run_mission", "run_many", "classify_colour", "MISSIONS"]
+
+MISSIONS = ("gate", "obstacle-field", "circling")
+_MAX_TIME_S = {"gate": 90.0, "obstacle-field": 80.0, "circling": 90.0}
+
+
+@dataclass
+class MissionOutcome:
+    mission: str
+    seed: int
+    perception: str
+    success: bool
+    reason: str
+    time_s: float
+    collisions: int
+    violations: int
+    min_clearance_m: float
+    trajectory: np.ndarray  # (n, 3) t, x, y
+    objects: list[dict]
+    map_entries: list[dict] = field(default_factory=list)
+    wall_s: float = 0.0
+    replans: int = 0
+
+
+def classify_colour(pixels: np.ndarray) -> str | None:
+    """``red``/``green``/``white`` or None from RGB pixels ``(k, 3)`` uint8 of a post window."""
+    p = np.asarray(pixels, float).reshape(-1, 3)
+    if len(p) == 0:
+        return None
+    r, g, b = p[:, 0], p[:, 1], p[:, 2]
+    red = np.count_nonzero((r > 70) & (r > 1.8 * g) & (r > 1.8 * b))
+    green = np.count_nonzero((g > 50) & (g > 1.4 * r) & (g > 1.1 * b))
+    white = np.count_nonzero((np.minimum(np.minimum(r, g), b) > 170) & (np.ptp(p, axis=1) < 40))
+    counts = {"red": red, "green": green, "white": white}
+    best = max(counts, key=counts.get)
+    return best if counts[best] >= 2 else None
+
+
+class _OwnshipHistory:
+    """The provider for :meth:`World.set_ownship_provider`: the boat's states so far, linearly
+    interpolated, extrapolated with the latest velocity and turn rate (sensors look ahead)."""
+
+    def __init__(self) -> None:
+        self.t, self.states = [], []
+
+    def push(self, t: float, boat: BoatModel) -> None:
+        self.t.append(t)
+        self.states.append((boat.x, boat.y, boat.yaw, boat.r, boat.speed_mps, *boat.velocity_enu))
+
+    def __call__(self, t: float):
+        ts = self.t
+        if t >= ts[-1]:
+            x, y, yaw, r, u, vx, vy = self.states[-1]
+            dt = t - ts[-1]
+            return x + vx * dt, y + vy * dt, yaw + r * dt, r, u
+        i = max(0, int(np.searchsorted(ts, t, side="right")) - 1)
+        j = min(i + 1, len(ts) - 1)
+        f = 0.0 if j == i else (t - ts[i]) / (ts[j] - ts[i])
+        a, b = self.states[i], self.states[j]
+        yaw = a[2] + f * ((b[2] - a[2] + math.pi) % (2 * math.pi) - math.pi)
+        return a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1]), yaw, a[3], a[4] + f * (b[4] - a[4])
+
+
+class _Pipeline:
+    """lidar -> detector -> tracker, plus the camera colour test; see the module docstring."""
+
+    def __init__(self, world, camera_hz: float = 2.0, camera_scale: float = 0.5,
+                 post_min_height_m: float = 1.0) -> None:
+        from seawatch.pointcloud import LidarObstacleDetector
+        from seawatch.pointcloud.config import LidarProcessingConfig
+        from seawatch.sim.camera import CameraSimulator
+        from seawatch.sim.lidar import LidarSimulator
+        from seawatch.tracking.config import SensorModelConfig, TrackerConfig
+        from seawatch.tracking.tracker import Tracker
+
+        cfg = world.config
+        lidar_cfg = cfg.sensors_of_type("lidar")[0]
+        self.lidar_name = lidar_cfg.name
+        self.lidar = LidarSimulator(world, lidar_cfg)
+        self.detector = LidarObstacleDetector(LidarProcessingConfig(
+            max_range_m=lidar_cfg.max_range_m, azimuth_limit_deg=min(180.0, lidar_cfg.azimuth_limit_deg)))
+        self.tracker = Tracker(TrackerConfig(
+            sensors={self.lidar_name: SensorModelConfig(measurement="position", position_sigma_m=0.3,
+                                                        cluster_radius_m=1.5)},
+            delete_after_s=3.0, confirm_hits=3, confirm_window=5, initial_speed_sigma_mps=1.0), name="lidar")
+        self.world = world
+        cams = cfg.sensors_of_type("camera")
+        self.camera = None
+        if cams:
+            c = cams[0]
+            s = camera_scale
+            small = c.model_copy(update=dict(width=int(c.width * s), height=int(c.height * s), fx=c.fx * s,
+                                              fy=c.fy * s, cx=c.cx * s, cy=c.cy * s))
+            self.camera = CameraSimulator(world, small)
+            self.camera_name = c.name
+        self.camera_period = 1.0 / camera_hz
+        self._t_camera = -math.inf
+        self.post_min_height_m = post_min_height_m
+        self.heights: dict[int, float] = {}
+        self.colours: dict[int, dict[str, int]] = {}
+
+    def step(self, t: float):
+        from seawatch.tracking.tracker import Scan
+
+        sample = self.lidar.measure(t)[0]
+        cloud = sample.message
+        wfs = self.world.world_from_sensor(self.lidar_name, t)
+        dets = self.detector(cloud, wfs)
+        stamp = cloud.stamp_ns
+        if dets:
+            pts = wfs.apply(np.array([d.position for d in dets]))
+            rot = wfs.rotation.as_matrix()
+            covs = np.array([rot @ d.covariance @ rot.T for d in dets])
+            sizes = np.array([d.size if d.size is not None else np.full(3, np.nan) for d in dets])
+            scan = Scan(stamp, self.lidar_name, pts[:, :2], covs[:, :2, :2], origin=wfs.translation[:2],
+                        sizes=sizes)
+            # the cluster's top above the sea (the detection's z + half its height)
+            tops = pts[:, 2] + 0.5 * np.nan_to_num(sizes[:, 2])
+        else:
+            scan = Scan(stamp, self.lidar_name, np.zeros((0, 2)))
+            tops = np.zeros(0)
+        self.tracker.update(scan)
+        tracks = self.tracker.predicted(stamp)
+        # per-track maximum cluster top seen (posts 1.8 m, buoys <= 0.85 m)
+        for tr, x, _ in tracks:
+            if len(tops):
+                d = np.hypot(pts[:, 0] - x[0], pts[:, 1] - x[1])
+                k = int(np.argmin(d))
+                if d[k] < 1.5:
+                    self.heights[tr.track_id] = max(self.heights.get(tr.track_id, 0.0), float(tops[k]))
+        if self.camera is not None and t - self._t_camera >= self.camera_period and t <= self.world.duration_s:
+            self._t_camera = t
+            self._colour_votes(t, tracks)
+        return stamp, tracks
+
+    def _colour_votes(self, t: float, tracks) -> None:
+        from seawatch.geometry.transforms import OPTICAL_FROM_BODY_ROTATION
+
+        posts = [(tr, x) for tr, x, _ in tracks if self.heights.get(tr.track_id, 0.0) >= self.post_min_height_m]
+        if not posts:
+            return
+        image, _ = self.camera.render(t)
+        wfc = self.world.world_from_sensor(self.camera_name, t)
+        rot = (wfc.rotation * OPTICAL_FROM_BODY_ROTATION.inv()).as_matrix()  # world_from_optical
+        cam = self.camera.camera
+        h, w = image.shape[:2]
+        for tr, x in posts:
+            pts_w = np.array([[x[0], x[1], 0.2], [x[0], x[1], 1.5]])
+            opt = (pts_w - wfc.translation) @ rot
+            if np.any(opt[:, 2] < 1.0):
+                continue
+            uv = cam.project(opt)
+            if not np.all(np.isfinite(uv)):
+                continue
+            half = max(2.0, 0.35 * cam.fx / opt[0, 2])
+            u0, u1 = int(max(0, uv[0, 0] - half)), int(min(w, uv[0, 0] + half + 1))
+            v0, v1 = int(max(0, min(uv[:, 1]))), int(min(h, max(uv[:, 1]) + 1))
+            if u1 <= u0 or v1 <= v0:
+                continue
+            colour = classify_colour(image[v0:v1, u0:u1].reshape(-1, 3))
+            if colour is not None:
+                votes = self.colours.setdefault(tr.track_id, {})
+                votes[colour] = votes.get(colour, 0) + 1
+
+    def label(self, track_id: int) -> str:
+        if self.heights.get(track_id, 0.0) >= self.post_min_height_m:
+            votes = self.colours.get(track_id)
+            if votes:
+                return f"post_{max(votes, key=votes.get)}"
+            return "post"
+        return "buoy"
+
+
+def _truth_observations(world, t: float, own, view_range_m: float, half_angle: float):
+    objs = world.objects_at(t)
+    obs = []
+    for k in range(len(objs)):
+        d = objs.positions[k, :2] - own[:2]
+        r = float(np.hypot(*d))
+        rel = (math.atan2(d[1], d[0]) - own[2] + math.pi) % (2 * math.pi) - math.pi
+        if r <= view_range_m and abs(rel) <= half_angle:
+            c, s = math.cos(own[2]), math.sin(own[2])
+            obs.append(MapObservation(int(objs.ids[k]), (c * d[0] + s * d[1], -s * d[0] + c * d[1]),
+                                      tuple(objs.velocities[k, :2]), objs.types[k]))
+    return obs
+
+
+def run_mission(mission: str, seed: int, perception: str = "truth", max_time_s: float | None = None,
+                control_hz: float = 10.0, map_config: MapConfig | None = None) -> MissionOutcome:
+    """One closed-loop run of ``mission`` on the preset laid out for ``seed``."""
+    from seawatch.sim.presets import build_preset
+    from seawatch.sim.world import World
+
+    if mission not in MISSIONS:
+        raise ValueError(f"unknown mission {mission!r}; available: {', '.join(MISSIONS)}")
+    if perception not in ("truth", "pipeline"):
+        raise ValueError(f"perception: expected 'truth' or 'pipeline', got {perception!r}")
+    wall0 = time.perf_counter()
+    max_time_s = _MAX_TIME_S[mission] if max_time_s is None else max_time_s
+    scenario = build_preset(mission, seed, duration_s=max_time_s + 2.0)
+    world = World(scenario)
+    own = scenario.ownship
+    half_beam = 0.5 * world.config.platform.beam_m
+    boat = BoatModel(own.x_m, own.y_m, math.radians(own.yaw_deg), 0.0, params=BoatParams())
+    history = _OwnshipHistory()
+    history.push(0.0, boat)
+    world.set_ownship_provider(history)
+    map_config = map_config or MapConfig()
+    wmap = PerceptionMap(world.origin_latitude_deg, world.origin_longitude_deg, map_config,
+                         [land.polygon for land in world.land])
+    plan_mission = make_mission(mission, scenario)
+    lidar_cfg = world.config.sensors_of_type("lidar")[0]
+    half_angle = math.radians(min(180.0, lidar_cfg.azimuth_limit_deg))
+    view_range = min(50.0, lidar_cfg.max_range_m)
+    pipe = _Pipeline(world) if perception == "pipeline" else None
+    dt = 1.0 / control_hz
+    n_steps = int(max_time_s * control_hz)
+    traj = [(0.0, boat.x, boat.y)]
+    cmd_heading, cmd_speed = boat.yaw, 0.0
+    finished_t = None
+    for k in range(n_steps):
+        t = k * dt
+        pose = np.array([boat.x, boat.y, boat.yaw])
+        lat, lon, _ = wmap.plane.enu_to_geodetic(boat.x, boat.y, 0.0)
+        if pipe is None:
+            stamp = world.stamp_ns(t)
+            obs = _truth_observations(world, t, pose, view_range, half_angle)
+        else:
+            stamp, tracks = pipe.step(t)
+            c, s = math.cos(boat.yaw), math.sin(boat.yaw)
+            obs = []
+            for tr, x, _ in tracks:
+                d = x[:2] - pose[:2]
+                obs.append(MapObservation(tr.track_id, (c * d[0] + s * d[1], -s * d[0] + c * d[1]),
+                                          (float(x[2]), float(x[3])), pipe.label(tr.track_id)))
+        wmap.update(stamp, float(lat), float(lon), boat.yaw, obs)
+        command = plan_mission.step(t, pose[:2], boat.yaw, wmap, stamp)
+        if command.done:
+            finished_t = t
+            break
+        cmd_heading, cmd_speed = command.heading_rad, command.speed_mps
+        boat.step(cmd_heading, cmd_speed, dt)
+        history.push(t + dt, boat)
+        traj.append((t + dt, boat.x, boat.y))
+    traj = np.array(traj)
+    world.set_ownship_provider(history)
+    outcome = _score(mission, seed, perception, world, scenario, traj, finished_t, half_beam, wmap, plan_mission)
+    outcome.wall_s = time.perf_counter() - wall0
+    outcome.replans = getattr(getattr(plan_mission, "nav", None), "replans", 0)
+    outcome.map_entries = [{"label": e.label, "xy": e.xy.tolist(), "radius_m": e.safety_radius_m,
+                            "lat": e.latitude_deg, "lon": e.longitude_deg} for e in wmap.entries.values()]
+    return outcome
+
+
+def _crossed(traj_xy: np.ndarray, a: np.ndarray, b: np.ndarray) -> int | None:
+    """Index of the first trajectory step crossing segment a-b (None if never)."""
+    p, q = traj_xy[:-1], traj_xy[1:]
+
+    def orient(u, v, w):
+        return (v[..., 0] - u[..., 0]) * (w[..., 1] - u[..., 1]) - (v[..., 1] - u[..., 1]) * (w[..., 0] - u[..., 0])
+
+    o1, o2 = orient(a, b, p), orient(a, b, q)
+    o3, o4 = orient(p, q, a[None]), orient(p, q, b[None])
+    hit = np.flatnonzero((o1 * o2 < 0) & (o3 * o4 < 0))
+    return int(hit[0]) if len(hit) else None
+
+
+def _score(mission, seed, perception, world, scenario, traj, finished_t, half_beam, wmap, plan_mission):
+    cfg = wmap.config
+    objects = []
+    collisions = violations = 0
+    min_clear = math.inf
+    for obj in world.objects:
+        pos = np.array([world._object_pose(obj, t)[:2] for t in traj[:, 0]])
+        d = np.hypot(*(traj[:, 1:3] - pos).T)
+        radius = cfg.safety_radius_m.get(safety_class(obj.type.name), cfg.safety_radius_m["obstacle"])
+        bound = float(obj.type.bounding_radius)
+        collided = bool(np.any(d < bound + half_beam))
+        violated = bool(np.any(d < radius))
+        collisions += collided
+        violations += violated
+        min_clear = min(min_clear, float(d.min() - bound))
+        objects.append({"type": obj.type.name, "xy": [obj.x0, obj.y0], "safety_radius_m": radius,
+                        "collided": collided, "violated": violated, "min_distance_m": float(d.min())})
+    t_end = float(traj[-1, 0]) if finished_t is None else float(finished_t)
+    xy = traj[:, 1:3]
+    if mission == "gate":
+        reds = [o for o in world.objects if o.type.name == "post_red"]
+        greens = [o for o in world.objects if o.type.name == "post_green"]
+        steps = [_crossed(xy, np.array([r.x0, r.y0]), np.array([g.x0, g.y0])) for r, g in zip(reds, greens, strict=False)]
+        in_order = all(s is not None for s in steps) and steps == sorted(steps)
+        success = in_order and collisions == 0 and finished_t is not None
+        reason = "ok" if success else ("missed gate" if not in_order else
+                                       "collision" if collisions else "not finished")
+    elif mission == "obstacle-field":
+        reached = finished_t is not None
+        success = reached and collisions == 0 and violations == 0
+        reason = "ok" if success else ("not reached" if not reached else
+                                       "collision" if collisions else "safety radius entered")
+    else:
+        post = next(o for o in world.objects if o.type.name.startswith("post_"))
+        rel = xy - np.array([post.x0, post.y0])
+        ang = np.unwrap(np.arctan2(rel[:, 1], rel[:, 0]))
+        dist = np.hypot(rel[:, 0], rel[:, 1])
+        swept = -np.diff(ang)
+        near = (np.abs(dist[1:] - plan_mission.radius_m) < 3.0)
+        circled = float(np.sum(swept[near])) >= 2 * math.pi * 0.95
+        success = circled and collisions == 0 and finished_t is not None
+        reason = "ok" if success else ("not circled" if not circled else "collision" if collisions else "not finished")
+    return MissionOutcome(mission, seed, perception, bool(success), reason, t_end, collisions, violations,
+                          min_clear, traj, objects)
+
+
+def run_many(mission: str, seeds, perception: str = "truth", progress=None) -> dict:
+    """Run ``seeds`` and summarise: success rate, collisions, violations, clearance, time."""
+    outcomes = []
+    for s in seeds:
+        o = run_mission(mission, int(s), perception)
+        outcomes.append(o)
+        if progress is not None:
+            progress(o)
+    ok = [o for o in outcomes if o.success]
+    return {
+        "mission": mission, "perception": perception, "runs": len(outcomes),
+        "success_rate": len(ok) / max(1, len(outcomes)),
+        "collisions": sum(o.collisions for o in outcomes),
+        "runs_with_collision": sum(o.collisions > 0 for o in outcomes),
+        "violations": sum(o.violations for o in outcomes),
+        "runs_with_violation": sum(o.violations > 0 for o in outcomes),
+        "min_clearance_m": min((o.min_clearance_m for o in outcomes), default=math.nan),
+        "median_min_clearance_m": float(np.median([o.min_clearance_m for o in outcomes])) if outcomes else math.nan,
+        "mean_time_s": float(np.mean([o.time_s for o in ok])) if ok else math.nan,
+        "mean_wall_s": float(np.mean([o.wall_s for o in outcomes])) if outcomes else math.nan,
+        "failures": [(o.seed, o.reason) for o in outcomes if not o.success],
+        "outcomes": outcomes,
+    }
+
+
+def plot_outcome(outcome: MissionOutcome, path) -> None:
+    """Bird's-eye PNG: true objects with safety radii, the map's estimates, the own-ship track."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    colours = {"red": "tab:red", "green": "tab:green", "white": "0.6", "yellow": "gold", "black": "k", "blue": "tab:blue"}
+    fig, ax = plt.subplots(figsize=(6, 7))
+    for o in outcome.objects:
+        c = colours.get(o["type"].split("_")[-1], "tab:purple")
+        ax.plot(*o["xy"], "o", color=c, ms=6)
+        ax.add_patch(plt.Circle(o["xy"], o["safety_radius_m"], fill=False, ls="--", color=c, lw=0.8))
+    for e in outcome.map_entries:
+        ax.plot(*e["xy"], "x", color="tab:orange", ms=7)
+    ax.plot(outcome.trajectory[:, 1], outcome.trajectory[:, 2], "-", color="tab:blue", lw=1.5)
+    ax.set_aspect("equal")
+    ax.set_xlabel("east (m)")
+    ax.set_ylabel("north (m)")
+    ax.set_title(f"{outcome.mission} seed {outcome.seed} [{outcome.perception}]: "
+                 f"{'success' if outcome.success else outcome.reason}, clearance {outcome.min_clearance_m:.1f} m")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)

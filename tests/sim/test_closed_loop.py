@@ -1,0 +1,40 @@
+import math
+
+import numpy as np
+
+from seawatch.sim.boat import BoatModel
+from seawatch.sim.closed_loop import classify_colour, run_mission
+from seawatch.sim.presets import build_preset
+from seawatch.sim.world import World
+
+
+def test_boat_respects_turn_rate_and_speed_limits():
+    b = BoatModel(0, 0, 0.0)
+    yaws = []
+    for _ in range(50):
+        b.step(math.pi, 10.0, 0.1)
+        yaws.append(b.yaw)
+    assert b.u <= b.params.max_speed_mps + 1e-9
+    assert np.max(np.abs(np.diff(yaws))) <= math.radians(b.params.max_turn_rate_deg_s) * 0.1 + 1e-9
+
+
+def test_world_ownship_provider_overrides_path():
+    w = World(build_preset("gate", 0))
+    w.set_ownship_provider(lambda t: (5.0, 6.0, 0.0, 0.0, 1.0))
+    s = w.ownship(1.0)
+    assert s.position[0] == 5.0 and s.position[1] == 6.0 and s.speed_mps == 1.0
+    w.set_ownship_provider(None)
+    assert w.ownship(0.0).position[0] == 0.0
+
+
+def test_colour_rules():
+    assert classify_colour(np.array([[200, 20, 15]] * 5, np.uint8)) == "red"
+    assert classify_colour(np.array([[10, 140, 40]] * 5, np.uint8)) == "green"
+    assert classify_colour(np.array([[90, 110, 130]] * 5, np.uint8)) is None
+
+
+def test_truth_missions_close_the_loop():
+    for mission in ("gate", "obstacle-field", "circling"):
+        o = run_mission(mission, 4, "truth")
+        assert o.success, (mission, o.reason)
+        assert o.collisions == 0

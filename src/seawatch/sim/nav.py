@@ -138,10 +138,12 @@ class ImuSimulator:
         cfg = self.config
         rng = frame_rng(self._base_key, t)
         r_wi, omega, force = self.true_state(t)
+        # one Rotation for both quaternions: scipy's from_matrix costs ~0.3 ms a call
+        rot_wi = Rotation.from_matrix(r_wi)
         gyro_bias = self._slow.at(self._gyro_bias, t)
         accel_bias = self._slow.at(self._accel_bias, t)
         att_sigma = math.radians(cfg.attitude_noise_deg)
-        noisy_rot = Rotation.from_matrix(r_wi) * Rotation.from_rotvec(rng.normal(0.0, att_sigma, 3))
+        noisy_rot = rot_wi * Rotation.from_rotvec(rng.normal(0.0, att_sigma, 3))
         q = noisy_rot.as_quat()
         q = -q if q[3] < 0 else q
         gyro = omega + gyro_bias + rng.normal(0.0, cfg.gyro_noise_rad_s, 3)
@@ -152,7 +154,7 @@ class ImuSimulator:
             angular_velocity_covariance=np.eye(3) * max(cfg.gyro_noise_rad_s, 1e-9) ** 2,
             linear_acceleration_covariance=np.eye(3) * max(cfg.accel_noise_m_s2, 1e-9) ** 2,
         )
-        q_true = Rotation.from_matrix(r_wi).as_quat()
+        q_true = rot_wi.as_quat()
         q_true = -q_true if q_true[3] < 0 else q_true
         truth = {"orientation_xyzw": q_true.tolist(), "angular_velocity": omega.tolist(),
                  "specific_force": force.tolist(), "gyro_bias": gyro_bias.tolist(),

@@ -17,6 +17,7 @@ attitude excursions and rates a camera horizon and an IMU see on a 5-10 m boat.
 
 from __future__ import annotations
 
+import functools
 import math
 import zlib
 from dataclasses import dataclass
@@ -75,8 +76,10 @@ class OwnshipState:
     angular_velocity: np.ndarray  # body rad/s (REP 103)
     speed_mps: float
 
-    @property
+    @functools.cached_property
     def world_from_base(self) -> RigidTransform:
+        # cached: every sensor of a sample time asks for it, and building a validated scipy
+        # Rotation costs ~50 us (the IMU alone asks 300 times per simulated second)
         return RigidTransform.from_euler_rpy(self.roll, self.pitch, self.yaw, translation=self.position)
 
 
@@ -193,6 +196,7 @@ class World:
         )
         self._wave_motion = self._make_wave_motion(stream_rng(self.seed, "ship_motion"))
         self._ownship_provider = None
+        self._ownship_cache: dict[float, OwnshipState] = {}
 
         self.objects: list[WorldObject] = []
         for i, spec in enumerate(scenario.objects):
@@ -261,13 +265,25 @@ class World:
         ``[t, t + 1 / rate)``), so a provider must extrapolate a little into the future.
         """
         self._ownship_provider = provider
+        self._ownship_cache.clear()
 
     def ownship(self, t: float) -> OwnshipState:
         if self._ownship_provider is None:
-            x, y, yaw, yaw_rate = self._own.at(t)
-            speed = self._own.speed
-        else:
-            x, y, yaw, yaw_rate, speed = (float(v) for v in self._ownship_provider(t))
+            # the scripted path is a pure function of t: keep the last states, since every
+            # sensor, the TF stream and the ground truth ask for the same sample times
+            cached = self._ownship_cache.get(t)
+            if cached is None:
+                cached = self._ownship_state(t, *self._own.at(t), self._own.speed)
+                if len(self._ownship_cache) > 256:
+                    self._ownship_cache.clear()
+                self._ownship_cache[t] = cached
+            return cached
+        x, y, yaw, yaw_rate, speed = (float(v) for v in self._ownship_provider(t))
+        return self._ownship_state(t, x, y, yaw, yaw_rate, speed)
+
+    def _ownship_state(self, t: float, x: float, y: float, yaw: float, yaw_rate: float,
+                       speed: float) -> OwnshipState:
+        """The planar pose plus the wave-induced roll, pitch and heave at ``t``."""
         roll, roll_rate = self._wave("roll", t)
         pitch, pitch_rate = self._wave("pitch", t)
         heave, heave_rate = self._wave("heave", t)

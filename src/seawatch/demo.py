@@ -47,6 +47,7 @@ class DemoResult:
     detections: dict[str, int]
     confirmed_tracks: dict[str, int]
     scores: dict[str, dict]
+    truth_times: int
     warnings: list[str] = field(default_factory=list)
 
 
@@ -102,12 +103,15 @@ def run_demo(out_dir: Path, duration_s: float = 30.0, seed: int = 1, progress: b
     messages: dict[str, int] = {}
     detections = dict.fromkeys(models, 0)
     nav: NavState | None = None
+    truth_times = 0
     for message in reader:
-        messages[message.sensor] = messages.get(message.sensor, 0) + 1
+        if not isinstance(message, Truth):  # sensor data only; truth is counted apart
+            messages[message.sensor] = messages.get(message.sensor, 0) + 1
         if isinstance(message, NavState):
             nav = message
             continue
         if isinstance(message, Truth) and message.sensor == "world" and nav is not None:
+            truth_times += 1
             own = np.asarray(message.data["ownship"]["position"][:2])
             truths = {o["id"]: np.asarray(o["position"][:2]) for o in message.data["objects"]
                       if math.dist(o["position"][:2], own) < SCORING_RANGE_M}
@@ -144,5 +148,6 @@ def run_demo(out_dir: Path, duration_s: float = 30.0, seed: int = 1, progress: b
         detections=detections,
         confirmed_tracks={n: len(tr.confirmed_tracks()) for n, tr in trackers.items()},
         scores={n: s.summary() for n, s in scorers.items()},
+        truth_times=truth_times,
         warnings=list(result.warnings) + list(getattr(reader, "warnings", [])),
     )

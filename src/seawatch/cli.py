@@ -31,12 +31,14 @@ app.add_typer(config_app, name="config")
 
 def _mount_subcommands() -> None:
     from seawatch.cli_camera import horizon_eval_app
+    from seawatch.cli_detection import detection_eval_app
     from seawatch.cli_eval import eval_app
     from seawatch.cli_pointcloud import calibrate_app, pointcloud_eval_app
 
     eval_app.registered_commands.extend(pointcloud_eval_app.registered_commands)
     eval_app.registered_commands.extend(horizon_eval_app.registered_commands)
-    app.add_typer(eval_app, name="eval", help="Evaluate stages against ground truth (tracking, pointcloud, horizon).")
+    eval_app.registered_commands.extend(detection_eval_app.registered_commands)
+    app.add_typer(eval_app, name="eval", help="Evaluate stages against ground truth (tracking, pointcloud, horizon, detection).")
     app.add_typer(calibrate_app, name="calibrate", help="Camera, camera-lidar and radar-camera calibration.")
     from seawatch.cli_mission import mission
 

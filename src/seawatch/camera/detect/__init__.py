@@ -1,0 +1,28 @@
+"""Object detection on the water: the detector interface, a classical colour/saliency detector,
+and the WAM-V paper's sea-sky false-positive elimination (section III.E, eq. 32).
+
+Learned detectors plug in by following :class:`Detector` (``detector(image) -> list[BoxDetection]``).
+Monocular range and bearing of the boxes: :mod:`seawatch.camera.ranging`; optical-flow
+obstacles: :mod:`seawatch.camera.flow`; reactive sector scores: :mod:`seawatch.camera.sectors`.
+"""
+
+from seawatch.camera.detect.base import (
+    DETECTOR_LABELS,
+    BoxDetection,
+    Detector,
+    box_iou,
+    sea_sky_filter,
+    self_mask_image,
+)
+from seawatch.camera.detect.classical import ClassicalDetector, classify_colour
+
+__all__ = [
+    "DETECTOR_LABELS",
+    "BoxDetection",
+    "ClassicalDetector",
+    "Detector",
+    "box_iou",
+    "classify_colour",
+    "sea_sky_filter",
+    "self_mask_image",
+]

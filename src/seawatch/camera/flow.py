@@ -1,0 +1,191 @@
+"""Optical-flow obstacles: features that survive and move coherently over a window of frames.
+
+Module II of the visual reactive collision-avoidance slides (after Snyder et al. 2004: water
+gives sparse, short-lived, non-rigidly moving flow):
+
+1. at the window's first frame, Shi-Tomasi corners (``cv2.goodFeaturesToTrack``) below the
+   sea-sky line (and outside the static self-mask);
+2. pyramidal Lucas-Kanade (``cv2.calcOpticalFlowPyrLK``) frame to frame for ``window`` frames
+   (10-30 in the slides), each step checked forward-backward (``fb_max_px``): glint and froth
+   change shape or vanish and are dropped;
+3. at the window's end the survivors whose track is steady (net displacement at least
+   ``min_steadiness`` of the path length: glint jitters, objects glide) are clustered by region
+   growing on proximity (``link_px``) and flow direction (``link_angle_deg``);
+4. clusters of at least ``min_features`` features become detections: the box of the features
+   at the last frame, centroid in ``attributes``.
+
+:meth:`FlowObstacleDetector.update` takes one frame at a time and returns the detections of
+the window it completes (``[]`` in between).
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+
+from seawatch.camera.detect.base import BoxDetection, self_mask_image
+from seawatch.camera.image import as_gray, is_flat
+from seawatch.geometry.horizon import HorizonLine
+
+__all__ = ["FlowObstacleDetector", "region_grow"]
+
+
+def region_grow(points: np.ndarray, flows: np.ndarray, link_px: float, link_angle_deg: float,
+                min_flow_px: float = 0.5) -> np.ndarray:
+    """Cluster labels (``-1`` unclustered) by region growing on proximity and flow direction.
+
+    Two features are linked when within ``link_px`` of each other and their flow directions
+    differ by less than ``link_angle_deg`` (features moving less than ``min_flow_px`` link by
+    proximity alone: a static obstacle seen from a still camera).
+    """
+    n = len(points)
+    labels = np.full(n, -1, int)
+    if n == 0:
+        return labels
+    mag = np.hypot(flows[:, 0], flows[:, 1])
+    ang = np.arctan2(flows[:, 1], flows[:, 0])
+    d = np.hypot(points[:, None, 0] - points[None, :, 0], points[:, None, 1] - points[None, :, 1])
+    da = np.abs((ang[:, None] - ang[None, :] + np.pi) % (2 * np.pi) - np.pi)
+    slow = mag < min_flow_px
+    same_dir = (da < math.radians(link_angle_deg)) | (slow[:, None] & slow[None, :])
+    adj = (d < link_px) & same_dir
+    current = 0
+    for seed in range(n):
+        if labels[seed] >= 0:
+            continue
+        labels[seed] = current
+        stack = [seed]
+        while stack:
+            i = stack.pop()
+            for j in np.nonzero(adj[i] & (labels < 0))[0]:
+                labels[j] = current
+                stack.append(j)
+        current += 1
+    return labels
+
+
+class FlowObstacleDetector:
+    """Windowed Shi-Tomasi + pyramidal LK obstacle detector; see the module docstring.
+
+    Parameters
+    ----------
+    window: frames per tracking window (10-30).
+    max_corners, quality_level, min_distance_px: ``goodFeaturesToTrack`` settings.
+    fb_max_px: forward-backward LK error above which a feature is dropped.
+    min_steadiness: net displacement over path length a surviving track needs.
+    link_px, link_angle_deg: region-growing links.
+    min_features: features a cluster needs to be an obstacle.
+    margin_px: corners are sought this far below the horizon.
+    self_mask: ``CameraConfig.self_mask`` polygons.
+    """
+
+    def __init__(self, window: int = 15, max_corners: int = 600, quality_level: float = 0.01,
+                 min_distance_px: float = 5.0, fb_max_px: float = 1.0, min_steadiness: float = 0.6,
+                 link_px: float = 40.0, link_angle_deg: float = 30.0, min_features: int = 6,
+                 margin_px: float = 3.0, self_mask=None, min_net_px: float = 0.0) -> None:
+        if not 2 <= int(window) <= 100:
+            raise ValueError(f"window: expected 2..100 frames, got {window}")
+        self.window = int(window)
+        self.max_corners = int(max_corners)
+        self.quality_level = float(quality_level)
+        self.min_distance_px = float(min_distance_px)
+        self.fb_max_px = float(fb_max_px)
+        self.min_steadiness = float(min_steadiness)
+        self.link_px = float(link_px)
+        self.link_angle_deg = float(link_angle_deg)
+        self.min_features = int(min_features)
+        self.margin_px = float(margin_px)
+        self.min_net_px = float(min_net_px)
+        self.self_mask = list(self_mask or [])
+        self.reset()
+
+    def reset(self) -> None:
+        self._prev = None
+        self._tracks: np.ndarray | None = None  # K x 2 current positions
+        self._start = None
+        self._path = None
+        self._count = 0
+        self.stats: dict = {}
+
+    def _corners(self, gray: np.ndarray, horizon: HorizonLine | None) -> np.ndarray:
+        h, w = gray.shape
+        mask = ~self_mask_image(self.self_mask, (h, w))
+        if horizon is not None:
+            a, b, c = horizon.as_abc()
+            dist = (a * np.arange(w))[None, :] + (b * np.arange(h) + c)[:, None]
+            mask &= dist > self.margin_px
+        # corners per cell, so that a field of glitter cannot take every corner from an object
+        mask8 = mask.astype(np.uint8)
+        cell = 96
+        cells = [(y, x) for y in range(0, h, cell) for x in range(0, w, cell) if mask8[y:y + cell, x:x + cell].any()]
+        per_cell = max(4, self.max_corners // max(len(cells), 1))
+        found = []
+        for y, x in cells:
+            pts = cv2.goodFeaturesToTrack(gray[y:y + cell, x:x + cell], per_cell, self.quality_level,
+                                          self.min_distance_px, mask=mask8[y:y + cell, x:x + cell])
+            if pts is not None:
+                found.append(pts.reshape(-1, 2) + np.array([x, y], np.float32))
+        return np.concatenate(found).astype(np.float32) if found else np.zeros((0, 2), np.float32)
+
+    def update(self, image, horizon: HorizonLine | None = None) -> list[BoxDetection]:
+        """Feed one frame; at the end of each window return its obstacle boxes."""
+        gray = as_gray(image)
+        if is_flat(gray):
+            self.reset()
+            return []
+        if self._tracks is None:
+            self._tracks = self._corners(gray, horizon)
+            self._start = self._tracks.copy()
+            self._path = np.zeros(len(self._tracks))
+            self._prev = gray
+            self._count = 1
+            self.stats = {"corners": len(self._tracks)}
+            return []
+        if len(self._tracks):
+            lk = dict(winSize=(15, 15), maxLevel=3,
+                      criteria=(cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 20, 0.03))
+            p0 = self._tracks.reshape(-1, 1, 2)
+            p1, st1, _ = cv2.calcOpticalFlowPyrLK(self._prev, gray, p0, None, **lk)
+            p0b, st2, _ = cv2.calcOpticalFlowPyrLK(gray, self._prev, p1, None, **lk)
+            fb = np.hypot(*(p0b - p0).reshape(-1, 2).T)
+            p1 = p1.reshape(-1, 2)
+            h, w = gray.shape
+            keep = ((st1.ravel() == 1) & (st2.ravel() == 1) & (fb < self.fb_max_px)
+                    & (p1[:, 0] >= 0) & (p1[:, 0] < w) & (p1[:, 1] >= 0) & (p1[:, 1] < h))
+            self._path = self._path[keep] + np.hypot(*(p1[keep] - self._tracks[keep]).T)
+            self._tracks = p1[keep]
+            self._start = self._start[keep]
+        self._prev = gray
+        self._count += 1
+        if self._count < self.window:
+            return []
+        out = self._cluster()
+        self._tracks = None  # the next frame starts a new window
+        return out
+
+    def _cluster(self) -> list[BoxDetection]:
+        pts, start, path = self._tracks, self._start, self._path
+        net = np.hypot(*(pts - start).T) if len(pts) else np.zeros(0)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            steady = np.where(path > 1.0, net / np.maximum(path, 1e-9), 1.0) >= self.min_steadiness
+        steady &= net >= self.min_net_px
+        self.stats.update(survivors=int(len(pts)), steady=int(steady.sum()))
+        pts, flows = pts[steady], (pts - start)[steady]
+        labels = region_grow(pts, flows, self.link_px, self.link_angle_deg)
+        out = []
+        for k in range(labels.max() + 1 if len(labels) else 0):
+            sel = labels == k
+            if sel.sum() < self.min_features:
+                continue
+            p = pts[sel]
+            box = (float(p[:, 0].min()) - 0.5, float(p[:, 1].min()) - 0.5,
+                   float(p[:, 0].max()) + 0.5, float(p[:, 1].max()) + 0.5)
+            f = flows[sel].mean(axis=0)
+            score = 1.0 - math.exp(-sel.sum() / (2.0 * self.min_features))
+            out.append(BoxDetection(box, "obstacle", score, {
+                "centroid": [float(p[:, 0].mean()), float(p[:, 1].mean())], "n_features": int(sel.sum()),
+                "flow_px": [float(f[0]), float(f[1])], "source": "optical_flow"}))
+        self.stats["clusters"] = len(out)
+        return out

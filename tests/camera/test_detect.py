@@ -1,0 +1,106 @@
+"""Classical detector and eq. 32 against the simulator's ground truth; bad inputs."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from seawatch.camera import ImageError
+from seawatch.camera.detect import (
+    BoxDetection,
+    ClassicalDetector,
+    Detector,
+    box_iou,
+    sea_sky_filter,
+)
+from seawatch.eval.detection import average_precision
+from seawatch.geometry.horizon import HorizonLine
+
+
+def render(objects, sea_state=0, t=1.0, **cond):
+    from seawatch.sim.camera import CameraSimulator
+    from seawatch.sim.scenario import parse_scenario
+    from seawatch.sim.world import World
+
+    sc = parse_scenario({"name": "t", "platform": "wamv", "duration_s": 5.0,
+                         "ownship": {"speed_mps": 0.0}, "conditions": {"sea_state": sea_state, **cond},
+                         "objects": objects})
+    world = World(sc)
+    cam = [s for s in world.config.sensors if s.type == "camera"][0]
+    img, truth = CameraSimulator(world, cam).render(t)
+    hl = truth["horizon"]["line"]
+    return img, truth, HorizonLine(hl["theta"], hl["rho"]), cam
+
+
+@pytest.fixture(scope="module")
+def red_buoy():
+    # own ship at the origin heading north: a buoy 20 m ahead, 3 m to port
+    return render([{"type": "buoy_red", "x_m": -3.0, "y_m": 20.0}])
+
+
+def test_red_buoy_detected_with_label(red_buoy):
+    img, truth, line, cam = red_buoy
+    det = ClassicalDetector(camera_height_m=1.6, fy_px=cam.fy)
+    assert isinstance(det, Detector)
+    out = det(img, line)
+    assert out, "no detection"
+    best = out[0]
+    assert best.label == "buoy_red"
+    assert box_iou(best.box, truth["objects"][0]["box"]) > 0.5
+
+
+def test_detector_finds_own_horizon(red_buoy):
+    img, truth, line, cam = red_buoy
+    det = ClassicalDetector()
+    out = det(img)
+    assert det.last_horizon is not None
+    assert abs(det.last_horizon.v_at(640.0) - line.v_at(640.0)) < 3.0
+    assert any(d.label == "buoy_red" for d in out)
+
+
+def test_self_mask_excludes_region(red_buoy):
+    img, truth, line, cam = red_buoy
+    u0, v0, u1, v1 = truth["objects"][0]["box"]
+    mask = [[(u0 - 5, v0 - 5), (u1 + 5, v0 - 5), (u1 + 5, v1 + 40), (u0 - 5, v1 + 40)]]
+    out = ClassicalDetector(self_mask=mask)(img, line)
+    assert not any(box_iou(d.box, truth["objects"][0]["box"]) > 0.1 for d in out)
+
+
+def test_sea_sky_filter_drops_sky_boxes():
+    line = HorizonLine(0.0, 500.0)
+    sky = BoxDetection((100, 300, 120, 320), "buoy_white", 0.9)
+    water = BoxDetection((100, 490, 120, 520), "buoy_white", 0.9)
+    assert sea_sky_filter([sky, water], line) == [water]
+    assert sea_sky_filter([sky], None) == [sky]
+
+
+def test_average_precision_known_answer():
+    assert average_precision([0.9, 0.8], [True, True], 2) == pytest.approx(1.0)
+    assert average_precision([0.9, 0.8], [False, True], 1) == pytest.approx(0.5)
+    assert average_precision([], [], 3) == 0.0
+
+
+@pytest.mark.parametrize("value", [0, 255])
+def test_flat_images_give_nothing(value):
+    img = np.full((120, 160, 3), value, np.uint8)
+    assert ClassicalDetector()(img) == []
+
+
+def test_bad_inputs_raise():
+    det = ClassicalDetector()
+    with pytest.raises(ImageError):
+        det(np.zeros((8, 8, 3), np.uint8))
+    with pytest.raises(ImageError):
+        det(np.full((64, 64, 3), np.nan))
+    with pytest.raises(ValueError):
+        BoxDetection((10, 10, 5, 5))
+
+
+def test_mono_image_accepted(red_buoy):
+    img, truth, line, cam = red_buoy
+    gray = img.mean(axis=2).astype(np.uint8)
+    out = ClassicalDetector()(gray, line)
+    assert all(isinstance(d, BoxDetection) for d in out)
+    assert math.isfinite(sum(d.score for d in out))

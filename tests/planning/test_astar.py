@@ -63,3 +63,36 @@ def test_all_blocked_is_unreachable():
     assert r.ok and r.escaped  # escapes onto the one free cell, which is the goal's
     g.blocked[0, 0] = True
     assert plan_path(g, (5, 5), (9, 9)).status == "goal_blocked"
+
+
+def test_cost_window_is_exact_and_grid_only_planning_matches():
+    import numpy as np
+
+    g = _grid()
+    full = g.cost()
+    assert np.array_equal(g.cost_window(30, 70, 10, 90), full[30:70, 10:90])
+    a = plan_path(g, (2, 2), (58, 58), cost=full)
+    b = plan_path(g, (2, 2), (58, 58))
+    assert b.status == "ok" and b.cost == pytest.approx(a.cost, rel=0.02)
+
+
+def test_large_map_plans_fast():
+    import numpy as np
+
+    rng = np.random.default_rng(0)
+    g = OccupancyGrid.empty(0, 0, 500, 500, 0.5)
+    rasterize_circles(g, rng.uniform(20, 480, (150, 2)), rng.uniform(3, 12, 150))
+    plan_path(g, (5, 5), (495, 495))  # warm-up (imports)
+    t0 = time.perf_counter()
+    r = plan_path(g, (5, 5), (495, 495))
+    assert r.status == "ok"
+    for a, b in zip(r.path[:-1], r.path[1:], strict=True):
+        assert segment_free(g, a, b)
+    assert time.perf_counter() - t0 < 0.5  # ~40 ms unloaded; generous for a loaded CI machine
+
+
+def test_start_and_goal_in_one_coarse_cell():
+    g = OccupancyGrid.empty(0, 0, 60, 60, 0.5)
+    g.blocked[40, 38:42] = True  # a short wall between two cells of one coarse cell
+    r = plan_path(g, (19.7, 19.1), (19.7, 20.9), coarse_factor=4)
+    assert r.ok

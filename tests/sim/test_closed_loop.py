@@ -38,3 +38,15 @@ def test_truth_missions_close_the_loop():
         o = run_mission(mission, 4, "truth")
         assert o.success, (mission, o.reason)
         assert o.collisions == 0
+
+
+def test_gnss_error_is_a_bounded_random_walk():
+    import numpy as np
+
+    from seawatch.sim.closed_loop import GnssError
+
+    g = GnssError(0.5, 60.0, seed=1)
+    e = np.array([g.step(0.1).copy() for _ in range(20000)])
+    assert np.all(np.abs(np.diff(e, axis=0)) < 0.2)  # slowly varying (step sd 0.03 m)
+    assert 0.1 < float(np.std(e)) < 1.5
+    assert np.all(GnssError(0.0).step(0.1) == 0.0)

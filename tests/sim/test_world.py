@@ -150,3 +150,10 @@ def test_sample_times_are_an_exact_nanosecond_grid():
 def test_scenario_yaml_is_plain_yaml():
     text = scenario_to_yaml(build_preset("harbor", 1))
     assert yaml.safe_load(text)["name"] == "harbor"
+
+
+def test_closed_form_rotation_matches_scipy():
+    w = World(_scenario(conditions={"sea_state": 4}, ownship={"speed_mps": 2, "waypoints": [[30, 30]]}))
+    for t in (1.0, 4.2, 11.7):
+        own = w.ownship(t)
+        np.testing.assert_allclose(own.rotation_matrix, own.world_from_base.rotation.as_matrix(), atol=1e-12)

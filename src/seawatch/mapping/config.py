@@ -63,8 +63,12 @@ class MapConfig(BaseModel):
     moving_radius_growth: NonNegative = Field(
         1.0, description="a moving obstacle's radius grows by this fraction of its speed per unseen second (m/s per m/s)")
     in_view_miss_s: Positive = Field(
-        2.0, description="an obstacle that should be in view but is unseen this long is removed")
+        4.0, description="an obstacle that should be in view but is unseen this long is removed "
+        "(the lidar misses small objects at range for seconds; shorter makes the plan flicker)")
     view_range_m: Positive = Field(50.0, description="range within which the sensors see obstacles (m)")
+    view_min_range_m: NonNegative = Field(
+        10.0, description="closer than this an obstacle may be under the lidar's lowest beam (a VLP-16 at "
+        "~2 m sees the water from ~7.5 m): it is not removed for being unseen there")
     view_half_angle_deg: Annotated[float, Field(gt=0, le=180)] = Field(
         40.0, description="half the horizontal field of view of the obstacle sensors (deg)")
     associate_radius_m: Positive = Field(2.5, description="an unlabelled observation this close updates an entry")

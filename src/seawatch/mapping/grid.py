@@ -59,11 +59,27 @@ class OccupancyGrid:
     def cost(self, clearance_cost_m: float = 6.0, clearance_weight: float = 4.0) -> np.ndarray:
         """Cell traversal cost: 1 in open water, up to ``1 + clearance_weight`` near obstacles,
         ``inf`` where blocked (distance by :func:`scipy.ndimage.distance_transform_edt`)."""
-        cost = np.ones(self.shape)
-        if clearance_weight > 0 and clearance_cost_m > 0 and self.blocked.any():
-            d = ndimage.distance_transform_edt(~self.blocked) * self.cell_size_m
-            cost += clearance_weight * np.clip(1.0 - d / clearance_cost_m, 0.0, 1.0)
-        cost[self.blocked] = np.inf
+        ny, nx = self.shape
+        return self.cost_window(0, ny, 0, nx, clearance_cost_m, clearance_weight)
+
+    def cost_window(self, r0: int, r1: int, c0: int, c1: int, clearance_cost_m: float = 6.0,
+                    clearance_weight: float = 4.0) -> np.ndarray:
+        """:meth:`cost` of the rows ``r0:r1`` and columns ``c0:c1`` only, computed exactly: the
+        ramp is clipped at ``clearance_cost_m``, so the distance transform needs only the window
+        padded by that distance (the planner's corridor search uses this instead of the whole
+        grid's transform)."""
+        ny, nx = self.shape
+        r0, r1, c0, c1 = max(0, r0), min(ny, r1), max(0, c0), min(nx, c1)
+        blocked = self.blocked[r0:r1, c0:c1]
+        cost = np.ones(blocked.shape)
+        if clearance_weight > 0 and clearance_cost_m > 0:
+            pad = int(math.ceil(clearance_cost_m / self.cell_size_m)) + 1
+            pr0, pr1, pc0, pc1 = max(0, r0 - pad), min(ny, r1 + pad), max(0, c0 - pad), min(nx, c1 + pad)
+            padded = self.blocked[pr0:pr1, pc0:pc1]
+            if padded.any():
+                d = ndimage.distance_transform_edt(~padded)[r0 - pr0:r1 - pr0, c0 - pc0:c1 - pc0]
+                cost += clearance_weight * np.clip(1.0 - d * (self.cell_size_m / clearance_cost_m), 0.0, 1.0)
+        cost[blocked] = np.inf
         return cost
 
 

@@ -17,7 +17,8 @@ off by decimetres at 50 m and by tens of metres at 5 km (docs/missions.md gives 
 Persistence. A static obstacle (speed below ``moving_speed_mps``) is kept ``static_keep_s``
 after it was last seen when it is out of the sensors' view (behind the boat, beyond the range),
 and removed after ``in_view_miss_s`` when it should be in view but is not seen (a false alarm,
-or it left). A moving obstacle is predicted with its velocity, its radius grows with the time
+or it left); "in view" is between ``view_min_range_m`` (closer, a low object is under the
+lidar's lowest beam) and 90 % of ``view_range_m``, within 85 % of the half field of view. A moving obstacle is predicted with its velocity, its radius grows with the time
 unseen (``moving_radius_growth`` x speed x age) and it is dropped after ``moving_keep_s``.
 """
 
@@ -152,7 +153,7 @@ class PerceptionMap:
     def _in_view(self, xy: np.ndarray, vessel: np.ndarray, heading: float) -> bool:
         d = xy - vessel
         r = float(np.hypot(*d))
-        if r > self.config.view_range_m * 0.9 or r < 3.0:
+        if r > self.config.view_range_m * 0.9 or r < self.config.view_min_range_m:
             return False
         rel = (math.atan2(d[1], d[0]) - heading + math.pi) % (2 * math.pi) - math.pi
         return abs(rel) < math.radians(self.config.view_half_angle_deg) * 0.85

@@ -15,7 +15,9 @@ All three steer through a :class:`Navigator`: A* on the map's occupancy grid
 the goal moves, or every ``replan_s``; pure-pursuit on the smoothed path; a CPA/velocity-obstacle
 guard for moving map entries (:mod:`seawatch.planning.cpa`). When the goal is unreachable with
 the safety radii (a buoy inside a gate), the planner falls back to the radii scaled by
-``fallback_radius_scale`` and says so in the command's ``note``.
+``fallback_radius_scale`` and says so in the command's ``note``; when even that fails (the goal
+area is walled off), the goal is relaxed to the reachable free cell nearest to it; with no path
+at all the boat holds position (speed 0) instead of steering at the goal.
 """
 
 from __future__ import annotations
@@ -66,6 +68,26 @@ def _free_goal(grid, goal: np.ndarray, tolerance_m: float):
     return pts[i] if d[i] <= tolerance_m else None
 
 
+def _reachable_near(grid, pos: np.ndarray, goal: np.ndarray):
+    """Goal relaxation: the centre of the free cell connected to ``pos`` (8-connected; from the
+    nearest free cell when ``pos`` is blocked) that is nearest to ``goal``, or None."""
+    from scipy import ndimage
+
+    from seawatch.planning.astar import _nearest_free
+
+    free = ~grid.blocked
+    if not free.any():
+        return None
+    cell = grid.cell_of(pos)
+    if grid.blocked[cell]:
+        cell = _nearest_free(grid.blocked, cell)
+    labels, _ = ndimage.label(free, np.ones((3, 3), bool))
+    rr, cc = np.nonzero(labels == labels[cell])
+    pts = grid.centres(rr, cc)
+    i = int(np.argmin(np.hypot(*(pts - goal).T)))
+    return pts[i]
+
+
 class Navigator:
     """Plan to a goal on the map and steer along the plan (see the module docstring)."""
 
@@ -102,6 +124,13 @@ class Navigator:
                 if scale != 1.0:
                     plan.status = f"fallback x{scale}:{plan.status}"
                 break
+        if not plan.ok and grid.contains(pos):
+            # goal relaxation: the reachable free cell nearest to the goal (same free component)
+            relaxed = _reachable_near(grid, pos, goal)
+            if relaxed is not None:
+                plan = plan_path(grid, pos, relaxed)
+                if plan.ok:
+                    plan.status = f"relaxed goal:{plan.status}"
         self.plan, self.grid = plan, grid
         self._t_plan = t
         self.replans += 1
@@ -116,7 +145,10 @@ class Navigator:
         if key != self._key or t - self._t_plan >= self.replan_s or path_blocked or self.plan is None:
             self._replan(t, pos, goal, world_map, stamp_ns)
             self._key = key
-        target = self._carrot(pos) if self.plan is not None and self.plan.ok else goal
+        if self.plan is None or not self.plan.ok:
+            # no path even to a relaxed goal: hold position (never drive blind at the goal)
+            return Command(yaw, 0.0, None, False, "hold: " + ("no plan" if self.plan is None else self.plan.status))
+        target = self._carrot(pos)
         heading = math.atan2(target[1] - pos[1], target[0] - pos[0])
         # slow down for sharp turns and near the goal
         turn = abs(_wrap(heading - yaw))

@@ -19,8 +19,13 @@ Perception modes (what is real and what is ground truth):
   projected into the image and the pixels of a window covering the post (0.2-1.5 m above the
   water) are counted as red / green / white by simple RGB rules (:func:`classify_colour`); the
   majority over frames wins. Nothing from the ground truth enters this mode. The own-ship pose
-  (position and heading) given to the detector, the tracker and the map is the simulator's true
-  pose (an ideal INS/GNSS; GNSS noise is not modelled here).
+  heading given to the detector, the tracker and the map is the simulator's true heading (an
+  ideal INS); the own-ship *position* given to the map and to the mission is the true position
+  plus a GNSS error (:class:`GnssError`: a first-order Gauss-Markov random walk per axis, 0.5 m
+  standard deviation, 60 s correlation time, seeded by the run's seed; ``gnss_sigma_m=0``
+  turns it off). The detector and tracker work in the simulator's world frame, so the map
+  entries are placed with the noisy fix, as on the boat, and drift with the error between
+  sightings.
 
 Scoring (always from the ground truth): collision = the own-ship centre within the object's
 bounding radius plus half the beam; safety violation = the centre within the object's safety
@@ -40,7 +45,7 @@ from seawatch.mapping import MapConfig, MapObservation, PerceptionMap, safety_cl
 from seawatch.planning.missions import make_mission
 from seawatch.sim.boat import BoatModel, BoatParams
 
-__all__ = ["MissionOutcome", "run_mission", "run_many", "classify_colour", "MISSIONS"]
+__all__ = ["MissionOutcome", "run_mission", "run_many", "classify_colour", "GnssError", "MISSIONS"]
 
 MISSIONS = ("gate", "obstacle-field", "circling")
 _MAX_TIME_S = {"gate": 90.0, "obstacle-field": 80.0, "circling": 90.0}
@@ -101,6 +106,22 @@ class _OwnshipHistory:
         a, b = self.states[i], self.states[j]
         yaw = a[2] + f * ((b[2] - a[2] + math.pi) % (2 * math.pi) - math.pi)
         return a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1]), yaw, a[3], a[4] + f * (b[4] - a[4])
+
+
+class GnssError:
+    """GNSS position error: per axis ``e' = a e + sqrt(1 - a^2) sigma w``, ``a = exp(-dt/tau)``
+    (stationary standard deviation ``sigma_m``), starting from a draw of the stationary law."""
+
+    def __init__(self, sigma_m: float = 0.5, tau_s: float = 60.0, seed: int = 0) -> None:
+        self.sigma_m, self.tau_s = float(sigma_m), float(tau_s)
+        self.rng = np.random.default_rng(10_007 + int(seed))
+        self.e = self.rng.normal(0.0, self.sigma_m, 2) if self.sigma_m > 0 else np.zeros(2)
+
+    def step(self, dt: float) -> np.ndarray:
+        if self.sigma_m > 0:
+            a = math.exp(-dt / self.tau_s)
+            self.e = a * self.e + math.sqrt(1.0 - a * a) * self.sigma_m * self.rng.normal(0.0, 1.0, 2)
+        return self.e
 
 
 class _Pipeline:
@@ -228,8 +249,10 @@ def _truth_observations(world, t: float, own, view_range_m: float, half_angle: f
 
 
 def run_mission(mission: str, seed: int, perception: str = "truth", max_time_s: float | None = None,
-                control_hz: float = 10.0, map_config: MapConfig | None = None) -> MissionOutcome:
-    """One closed-loop run of ``mission`` on the preset laid out for ``seed``."""
+                control_hz: float = 10.0, map_config: MapConfig | None = None,
+                gnss_sigma_m: float | None = None) -> MissionOutcome:
+    """One closed-loop run of ``mission`` on the preset laid out for ``seed``.
+    ``gnss_sigma_m``: the GNSS error of the pipeline mode (default 0.5 m; truth mode: 0)."""
     from seawatch.sim.presets import build_preset
     from seawatch.sim.world import World
 
@@ -255,6 +278,9 @@ def run_mission(mission: str, seed: int, perception: str = "truth", max_time_s: 
     half_angle = math.radians(min(180.0, lidar_cfg.azimuth_limit_deg))
     view_range = min(50.0, lidar_cfg.max_range_m)
     pipe = _Pipeline(world) if perception == "pipeline" else None
+    if gnss_sigma_m is None:
+        gnss_sigma_m = 0.5 if pipe is not None else 0.0
+    gnss = GnssError(gnss_sigma_m, seed=seed)
     dt = 1.0 / control_hz
     n_steps = int(max_time_s * control_hz)
     traj = [(0.0, boat.x, boat.y)]
@@ -263,7 +289,9 @@ def run_mission(mission: str, seed: int, perception: str = "truth", max_time_s: 
     for k in range(n_steps):
         t = k * dt
         pose = np.array([boat.x, boat.y, boat.yaw])
-        lat, lon, _ = wmap.plane.enu_to_geodetic(boat.x, boat.y, 0.0)
+        err = gnss.step(dt)
+        fix = pose[:2] + err  # what the GNSS receiver reports
+        lat, lon, _ = wmap.plane.enu_to_geodetic(fix[0], fix[1], 0.0)
         if pipe is None:
             stamp = world.stamp_ns(t)
             obs = _truth_observations(world, t, pose, view_range, half_angle)
@@ -276,7 +304,7 @@ def run_mission(mission: str, seed: int, perception: str = "truth", max_time_s: 
                 obs.append(MapObservation(tr.track_id, (c * d[0] + s * d[1], -s * d[0] + c * d[1]),
                                           (float(x[2]), float(x[3])), pipe.label(tr.track_id)))
         wmap.update(stamp, float(lat), float(lon), boat.yaw, obs)
-        command = plan_mission.step(t, pose[:2], boat.yaw, wmap, stamp)
+        command = plan_mission.step(t, fix, boat.yaw, wmap, stamp)
         if command.done:
             finished_t = t
             break

@@ -103,8 +103,12 @@ def sensor_velocity(world, name: str, t: float) -> np.ndarray:
     """ENU velocity (m/s) of the origin of sensor ``name`` at ``t``: the vessel's velocity plus
     the lever-arm term ``R_world_base (omega x r_mount)`` of its rotation."""
     own = world.ownship(t)
-    lever = np.asarray(world.base_from_sensor(name).translation, float)
-    return own.velocity + own.world_from_base.rotation.apply(np.cross(own.angular_velocity, lever))
+    lx, ly, lz = world.base_from_sensor(name).translation
+    wx, wy, wz = own.angular_velocity
+    # omega x lever written out: np.cross costs ~0.1 ms on 3-vectors and the IMU calls this
+    # twice per sample at 100 Hz
+    arm = np.array([wy * lz - wz * ly, wz * lx - wx * lz, wx * ly - wy * lx])
+    return own.velocity + own.rotation_matrix @ arm
 
 
 # --------------------------------------------------------------------------------------------

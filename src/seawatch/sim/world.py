@@ -77,6 +77,19 @@ class OwnshipState:
     speed_mps: float
 
     @functools.cached_property
+    def rotation_matrix(self) -> np.ndarray:
+        """``R_world_base`` = Rz(yaw) Ry(pitch) Rx(roll) in closed form (REP 103), without the
+        ~50 us of building a validated scipy Rotation: the IMU needs it 300 times a second."""
+        cr, sr = math.cos(self.roll), math.sin(self.roll)
+        cp, sp = math.cos(self.pitch), math.sin(self.pitch)
+        cy, sy = math.cos(self.yaw), math.sin(self.yaw)
+        return np.array([
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ])
+
+    @functools.cached_property
     def world_from_base(self) -> RigidTransform:
         # cached: every sensor of a sample time asks for it, and building a validated scipy
         # Rotation costs ~50 us (the IMU alone asks 300 times per simulated second)

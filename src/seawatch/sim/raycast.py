@@ -116,6 +116,14 @@ def sensor_velocity(world, name: str, t: float) -> np.ndarray:
 # --------------------------------------------------------------------------------------------
 
 
+def _segment_distance(p, a, b) -> float:
+    """Distance from the point ``p`` to the segment ``a``-``b`` in the plane."""
+    ab = b - a
+    L2 = float(ab @ ab)
+    s = 0.0 if L2 == 0 else min(1.0, max(0.0, float((p - a) @ ab) / L2))
+    return math.hypot(*(p - (a + s * ab)))
+
+
 def ray_segment_intersections(origins_xy: np.ndarray, directions_xy: np.ndarray,
                               starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
     """Ray parameter ``t`` where each ray crosses each segment in the plane.
@@ -459,6 +467,11 @@ class Scene:
                 idx = self._segment_window(buckets, centre, spread, a, b, reach)
                 if idx is None or len(idx) == 0:
                     continue
+                nearest = _segment_distance(centre[:2], a, b) - spread  # as for the objects
+                if nearest > 0:
+                    idx = idx[best[idx] > nearest]
+                    if len(idx) == 0:
+                        continue
                 t, _ = _hit_prism_walls(prism.starts[e:e + 1], prism.ends[e:e + 1], prism.z0, prism.z1,
                                         o[idx], d[idx])
                 better = t < best[idx]
@@ -522,6 +535,13 @@ class Scene:
             idx = self._window(buckets, centre, spread, mid[0], mid[1], radius + sweep, reach)
             if idx is None or len(idx) == 0:
                 continue
+            # a ray that already hit something (mostly the sea) nearer than this object can
+            # possibly be cannot hit it: the lower lidar rings meet the water within metres
+            nearest = math.hypot(mid[0] - centre[0], mid[1] - centre[1]) - (radius + sweep + spread)
+            if nearest > 0:
+                idx = idx[best[idx] > nearest]
+                if len(idx) == 0:
+                    continue
             if per_ray:
                 c, yaw = self._pose_of(i, times[idx])
             else:

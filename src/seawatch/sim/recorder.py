@@ -187,8 +187,14 @@ def _compression() -> CompressionType:
     return CompressionType.NONE
 
 
+#: messages are held this long (stream time) and written in stamp order: some simulators stamp
+#: a little after their sample time (AIS sentences in their 26.7 ms slots, lidar/radar scans
+#: stamped within their rotation), so the bag's log times stay sorted for every reader
+REORDER_WINDOW_NS = 500_000_000
+
+
 class _McapBagWriter:
-    """Registers schemas and channels on first use and writes CDR messages."""
+    """Registers schemas and channels on first use and writes CDR messages in stamp order."""
 
     def __init__(self, path: Path, chunk_size_bytes: int):
         self._file = path.open("wb")
@@ -202,6 +208,9 @@ class _McapBagWriter:
         self.last_log_time = -1
         self.out_of_order = 0
         self._closed = False
+        self._pending: list[tuple[int, int, int, str, bytes]] = []
+        self._arrival = 0
+        self._newest = -1
 
     def metadata(self, name: str, data: dict[str, str]) -> None:
         self._writer.add_metadata(name, data)
@@ -223,18 +232,28 @@ class _McapBagWriter:
             raise ValueError(f"topic {topic!r} carries {self.types[topic]}, not {typename}")
         data = bytes(rosmsgs.typestore().serialize_cdr(message, typename))
         stamp_ns = int(stamp_ns)
-        if stamp_ns < self.last_log_time:
-            self.out_of_order += 1
-        self.last_log_time = max(self.last_log_time, stamp_ns)
-        self._writer.add_message(channel, log_time=stamp_ns, data=data, publish_time=stamp_ns,
-                                 sequence=self.counts[topic])
-        self.counts[topic] += 1
+        self._arrival += 1
+        heapq.heappush(self._pending, (stamp_ns, self._arrival, channel, topic, data))
+        self._newest = max(self._newest, stamp_ns)
+        self._flush(self._newest - REORDER_WINDOW_NS)
+
+    def _flush(self, up_to_ns: int | None) -> None:
+        pending = self._pending
+        while pending and (up_to_ns is None or pending[0][0] <= up_to_ns):
+            stamp_ns, _, channel, topic, data = heapq.heappop(pending)
+            if stamp_ns < self.last_log_time:
+                self.out_of_order += 1  # later than the window allows: counted, still written
+            self.last_log_time = max(self.last_log_time, stamp_ns)
+            self._writer.add_message(channel, log_time=stamp_ns, data=data, publish_time=stamp_ns,
+                                     sequence=self.counts[topic])
+            self.counts[topic] += 1
 
     def close(self) -> None:
         if self._closed:
             return
         self._closed = True
         try:
+            self._flush(None)
             self._writer.finish()
         finally:
             self._file.close()

@@ -1,7 +1,7 @@
 """Point-cloud speed on ONE core: clustering vs scikit-learn DBSCAN (same run), a full VLP-16
 scan filtered and clustered, and a full radar sweep to detections.
 
-Run: ``.venv/bin/python benchmarks/bench_pointcloud.py``
+Run: ``taskset -c 1 .venv/bin/python benchmarks/bench_pointcloud.py`` (pin to one core)
 """
 
 import os

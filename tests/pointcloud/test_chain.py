@@ -231,3 +231,28 @@ def test_million_point_cloud_is_fast_and_radar_degenerate():
     with pytest.raises(ValueError, match=r"spokes\[1\]: expected 100 range cells, got 99"):
         sweep_from_spokes([np.zeros(100), np.zeros(99)], [0.0, 0.1], [0, 1], stamp_ns=0,
                           sensor="r", frame_id="r", range_resolution_m=3.0)
+
+
+def test_land_octagon_shortcut_agrees_with_hull_area():
+    from seawatch.pointcloud.clustering import euclidean_cluster_labels as _labels
+    from seawatch.pointcloud.obstacles import (
+        cluster_descriptors,
+        convex_hull_2d,
+        land_and_hulls,
+        polygon_area,
+    )
+    rng = np.random.default_rng(3)
+    ring = np.linspace(0, 2 * np.pi, 600, endpoint=False)
+    parts = []
+    for rad in (5.0, 12.0, 17.8, 30.0):  # hull areas around the 1000 m2 limit
+        parts.append(np.column_stack([rad * np.cos(ring) + 100 * rad, rad * np.sin(ring),
+                                      rng.normal(0, 0.05, len(ring))]))
+    xyz = np.concatenate(parts).astype(np.float32)
+    labels = _labels(xyz, 0.8)
+    desc = cluster_descriptors(xyz, labels)
+    is_land, hulls = land_and_hulls(xyz, desc, 1000.0)
+    expect = [polygon_area(convex_hull_2d(xyz[desc.indices(k), :2])) > 1000.0
+              for k in range(len(desc))]
+    assert is_land.tolist() == expect == [False, False, False, True]
+    box = desc.size[:, 0] * desc.size[:, 1]
+    assert all(hulls[k] is not None for k in range(len(desc)) if box[k] > 1000 and not is_land[k])

@@ -46,3 +46,37 @@ def test_empty_and_nan():
         euclidean_cluster_labels(np.array([[0.0, np.nan, 0]]), 1.0)
     with pytest.raises(ValueError, match="distance_m"):
         euclidean_cluster_labels(np.zeros((2, 3)), 0.0)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_grid_duplicates_and_exact_r_spacing_match_dbscan(dim):
+    # lattice points exactly r apart (exact in binary), duplicates, near-boundary jitter
+    rng = np.random.default_rng(dim)
+    r = 0.5
+    lattice = rng.integers(0, 12, (400, dim)) * r
+    dup = lattice[rng.integers(0, len(lattice), 100)]
+    near = lattice[:100] + rng.choice([-1, 1], (100, dim)) * np.array([r * (1 - 1e-12)] + [0] * (dim - 1))
+    pts = np.concatenate([lattice, dup, near, lattice[:50] + 3 * r])
+    pts = pts[rng.permutation(len(pts))]
+    for radius in (r, r * 2 ** 0.5, 0.3, 1.0):
+        ours = euclidean_cluster_labels(pts, radius)
+        ref = DBSCAN(eps=radius, min_samples=1).fit(pts).labels_
+        assert np.array_equal(ours, ref), radius
+
+
+def test_grid_matches_kdtree_fallback_on_dense_cloud():
+    from seawatch.pointcloud.clustering import (
+        _cluster_grid,
+        _cluster_kdtree,
+        _first_appearance_order,
+    )
+    rng = np.random.default_rng(7)
+    pts = np.concatenate([rng.normal(0, 0.05, (500, 3)), rng.uniform(-20, 20, (2000, 3))])
+    for radius in (0.2, 0.8, 2.0):
+        grid = _cluster_grid(pts, radius)
+        assert grid is not None
+        assert np.array_equal(grid, _first_appearance_order(_cluster_kdtree(pts, radius)))
+    # a huge extent for the cell size falls back to the KD-tree, same result
+    far = np.array([[0.0, 0, 0], [1e9, 0, 0], [1e9 + 0.5, 0, 0]])
+    assert _cluster_grid(far, 1e-3) is None
+    assert euclidean_cluster_labels(far, 1.0).tolist() == [0, 1, 1]

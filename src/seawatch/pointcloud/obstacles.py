@@ -231,16 +231,30 @@ def covariances_from_descriptors(desc: ClusterDescriptors, range_sigma_m: float,
     return 0.5 * (cov + np.swapaxes(cov, 1, 2))
 
 
+def _extreme_octagon(xy: np.ndarray) -> np.ndarray:
+    """The points extreme along x, x+y, y, y-x, -x, -x-y, -y, x-y (counter-clockwise): a convex
+    polygon (repeated vertices allowed) inside the convex hull of ``xy``."""
+    x, y = xy[:, 0], xy[:, 1]
+    idx = [np.argmax(x), np.argmax(x + y), np.argmax(y), np.argmax(y - x), np.argmin(x),
+           np.argmin(x + y), np.argmin(y), np.argmax(x - y)]
+    return xy[idx]
+
+
 def land_and_hulls(xyz, desc: ClusterDescriptors, max_area_m2: float):
     """``(is_land, hulls)``: a cluster is land when its 2D hull area exceeds ``max_area_m2``.
     The hull is computed only where the oriented box area (an upper bound of the hull's) is
-    above the limit; ``hulls[k]`` is None for the others."""
+    above the limit and the octagon of the extreme points in 8 directions (a lower bound) is
+    not; ``hulls[k]`` is None for the others (land clusters decided by the octagon included)."""
     p = np.asarray(xyz)
     is_land = np.zeros(len(desc), bool)
     hulls: list = [None] * len(desc)
     box_area = desc.size[:, 0] * desc.size[:, 1]
     for k in np.flatnonzero((box_area > max_area_m2) & (desc.n_points >= 3)):
-        hull = convex_hull_2d(p[desc.indices(k), :2])
+        xy = p[desc.indices(k), :2].astype(np.float64)
+        if polygon_area(_extreme_octagon(xy)) > max_area_m2 * (1 + 1e-9):
+            is_land[k] = True  # a polygon inside the hull is already too large: no hull needed
+            continue
+        hull = convex_hull_2d(xy)
         hulls[k] = hull
         is_land[k] = polygon_area(hull) > max_area_m2
     return is_land, hulls

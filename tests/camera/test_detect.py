@@ -104,3 +104,12 @@ def test_mono_image_accepted(red_buoy):
     out = ClassicalDetector()(gray, line)
     assert all(isinstance(d, BoxDetection) for d in out)
     assert math.isfinite(sum(d.score for d in out))
+
+
+def test_sign_is_detected_and_classified_without_error():
+    # the shape-classification path (signs) once crashed on NumPy 2 (ndarray.ptp was removed)
+    img, truth, line, cam = render([{"type": "sign_triangle_green", "x_m": 2.0, "y_m": 15.0, "yaw_deg": 0.0}])
+    out = ClassicalDetector(camera_height_m=1.6, fy_px=cam.fy)(img, line)
+    box = truth["objects"][0]["box"]
+    overlapping = [d for d in out if box_iou(d.box, box) > 0.2]
+    assert overlapping, f"no detection on the sign {box}: {out}"

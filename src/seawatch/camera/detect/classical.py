@@ -71,7 +71,7 @@ def _symbol_shape(blob: np.ndarray) -> str:
     """Triangle, circle or cross from a binary blob's solidity and extent."""
     area = float(blob.sum())
     ys, xs = np.nonzero(blob)
-    extent = area / float((xs.ptp() + 1) * (ys.ptp() + 1))
+    extent = area / float((np.ptp(xs) + 1) * (np.ptp(ys) + 1))
     pts = np.column_stack([xs, ys]).astype(np.float32)
     hull = cv2.convexHull(pts)
     hull_area = max(float(cv2.contourArea(hull)), 1.0)

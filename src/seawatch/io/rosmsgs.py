@@ -58,6 +58,7 @@ the dtype may narrow.
 from __future__ import annotations
 
 import functools
+import struct
 from typing import Any
 
 import cv2
@@ -165,6 +166,46 @@ def message_definition(typename: str) -> str:
 
 def _t(name: str):
     return typestore().types[name]
+
+
+# -- fast CDR for the most frequent messages -----------------------------------------------------
+# Little-endian CDR written with struct, byte-identical to rosbags' ``serialize_cdr`` (tested):
+# the 100 Hz IMU and the truth strings are most of the messages, and rosbags' generic path
+# costs ~20 us a message.
+_CDR_LE = b"\x00\x01\x00\x00"
+_PAD = (b"", b"\x00", b"\x00" * 2, b"\x00" * 3, b"\x00" * 4, b"\x00" * 5, b"\x00" * 6, b"\x00" * 7)
+_IMU_DOUBLES = struct.Struct("<4d9d3d9d3d9d")
+
+
+def _cdr_string_field(text: str) -> bytes:
+    raw = text.encode()
+    return struct.pack("<I", len(raw) + 1) + raw + b"\x00"
+
+
+def _cdr_string(msg) -> bytes:
+    return _CDR_LE + _cdr_string_field(msg.data)
+
+
+def _cdr_imu(msg) -> bytes:
+    h = msg.header
+    head = struct.pack("<iI", h.stamp.sec, h.stamp.nanosec) + _cdr_string_field(h.frame_id)
+    q, w, a = msg.orientation, msg.angular_velocity, msg.linear_acceleration
+    body = _IMU_DOUBLES.pack(q.x, q.y, q.z, q.w, *msg.orientation_covariance.tolist(), w.x, w.y, w.z,
+                             *msg.angular_velocity_covariance.tolist(), a.x, a.y, a.z,
+                             *msg.linear_acceleration_covariance.tolist())
+    return _CDR_LE + head + _PAD[-len(head) % 8] + body
+
+
+_FAST_CDR = {"std_msgs/msg/String": _cdr_string, "sensor_msgs/msg/Imu": _cdr_imu}
+
+
+def serialize_cdr(message, typename: str) -> bytes:
+    """CDR bytes of ``message`` (a typestore message of ``typename``), as rosbags'
+    ``typestore().serialize_cdr`` gives them (a struct fast path for String and Imu)."""
+    fast = _FAST_CDR.get(typename)
+    if fast is not None and type(message) is _t(typename):
+        return fast(message)
+    return bytes(typestore().serialize_cdr(message, typename))
 
 
 # -- time and header ---------------------------------------------------------------------------

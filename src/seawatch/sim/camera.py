@@ -327,13 +327,23 @@ class _MipTexture:
         out = np.zeros(level.shape + ((channels,) if channels > 1 else ()), np.float32)
         for k in range(int(level.min()), min(int(math.ceil(float(level.max()))), len(self.levels)) + 1):
             w = np.maximum(0.0, 1.0 - np.abs(level - k))
+            # only the rows where this level has weight (exact: elsewhere it adds w * v = 0,
+            # and remap computes every pixel from its own coordinates)
+            rows = np.flatnonzero((w > 0).any(axis=1)) if w.ndim == 2 else None
+            if rows is not None:
+                if len(rows) == 0:
+                    continue
+                r0, r1 = int(rows[0]), int(rows[-1]) + 1
+                w, dst, cs = w[r0:r1], out[r0:r1], coords[r0:r1]
+            else:
+                dst, cs = out, coords
             if channels > 1:
                 w = cv2.merge([w] * channels)
             if k < len(self.levels):
-                v = cv2.remap(self.levels[k], coords, None, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-                out += cv2.multiply(v, w)
+                v = cv2.remap(self.levels[k], cs, None, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+                dst += cv2.multiply(v, w)
             else:
-                out += cv2.multiply(w, tuple(float(c) for c in self.mean) + (0.0,) * (4 - channels))
+                dst += cv2.multiply(w, tuple(float(c) for c in self.mean) + (0.0,) * (4 - channels))
         return out
 
 
@@ -700,6 +710,7 @@ class CameraSimulator:
         self._rain = self._make_rain(np.random.default_rng(rain_seed)) if self.look.rain else None
         self._land = self._prepare_land(np.random.default_rng(land_seed))
         self._vignette = self._make_vignette()
+        self._vignette_rows = self._vignette.tolist()  # Python floats: cheap per-item lookups
         self._grid = None  # full-image pixel grid, made when a reflection first needs it
         self._radii: dict[str, list] = {}
 
@@ -733,7 +744,7 @@ class CameraSimulator:
         self._draw_all(image, ids, land_items, object_items)
         if self.look.night:
             self._night_lights(image, ids, sea_mask, object_items, pose)
-        if refl_mask is not None:
+        if refl_mask is not None and with_masks:  # only the masks use it (skipping it is exact)
             refl_mask &= ids == 0
         if self._rain is not None:
             self._apply_rain(image, rngs[1])
@@ -836,7 +847,7 @@ class CameraSimulator:
         hl, wl = self._low_shape
         i = min(max(int(v) // _LOW, 0), hl - 1)
         j = min(max(int(u) // _LOW, 0), wl - 1)
-        return float(self._vignette[i, j])
+        return self._vignette_rows[i][j]  # the same float as float(self._vignette[i, j])
 
     def _sky_gradient(self, z):
         """Clear-sky colour (planar 3 x ..., 0..1) at sines of elevation ``z``: zenith, horizon, haze."""
@@ -1107,7 +1118,8 @@ class CameraSimulator:
             rows = wave[start - r0:end - r0]
             cv2.add(rows, sl, dst=rows)
         gain = cv2.convertScaleAbs(wave)  # (>= 0) -> uint8, saturating
-        sea = cv2.multiply(self._up(low["sea"], r0, H), cv2.merge([gain, gain, gain]), scale=1.0 / 128.0)
+        sea = cv2.multiply(self._up(low["sea"], r0, H), cv2.cvtColor(gain, cv2.COLOR_GRAY2RGB),
+                           scale=1.0 / 128.0)  # GRAY2RGB: the same 3 planes as merge, faster (exact)
         if low["glint"] is not None:
             self._glitter(sea, low, r0, rng, raws)
         return sea, {"raws": raws, "yaw": yaw}
@@ -1715,8 +1727,14 @@ class CameraSimulator:
         # reflectance of the flat sea at that pixel (strong at grazing angles, weak looking down)
         alpha = self._up(low["reflectance"], v0, v1)[:, u0:u1]
         cv2.multiply(alpha, coverage, dst=alpha, scale=1.0 / 255.0, dtype=cv2.CV_32F)
-        roi = image[v0:v1, u0:u1]
-        roi[...] = cv2.blendLinear(layer, roi, alpha, 1.0 - alpha)
+        # blend only the bounding box of the covered pixels: where alpha = 0 blendLinear gives
+        # the image back unchanged (exact)
+        bx, by, bw, bh = cv2.boundingRect(coverage)
+        if bw > 0 and bh > 0:
+            sub = (slice(by, by + bh), slice(bx, bx + bw))
+            a_sub = alpha[sub]
+            roi = image[v0 + by:v0 + by + bh, u0 + bx:u0 + bx + bw]
+            roi[...] = cv2.blendLinear(layer[sub], roi, a_sub, 1.0 - a_sub)
         full = np.zeros((H, W), bool)
         full[v0:v1, u0:u1] = mask > 0
         return full
@@ -1903,8 +1921,12 @@ class CameraSimulator:
             "vessel_pitch": float(own.pitch),
         }
         base_from_world = pose.world_from_base.inverse()
+        # every object position into the base frame in one call (not bit-exact: equal to the
+        # per-object calls to floating rounding, ~1e-14 m; the image is unaffected)
+        pbs = base_from_world.apply(np.array([e["position"] for e in entries], float).reshape(-1, 3)) \
+            if entries else np.zeros((0, 3))
         objects = []
-        for entry in entries:
+        for k_entry, entry in enumerate(entries):
             obj = entry["object"]
             uv = entry["ref_uv"]
             if len(uv) == 0:
@@ -1920,7 +1942,7 @@ class CameraSimulator:
             visible, silhouette = self._pixel_counts(entry, ids)
             occlusion = 1.0 - visible / silhouette if silhouette > 0 else 0.0
             pos = entry["position"]
-            pb = base_from_world.apply(pos)
+            pb = pbs[k_entry]
             objects.append({
                 "object_id": int(obj.object_id),
                 "type": obj.type.name,

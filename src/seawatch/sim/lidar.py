@@ -138,13 +138,25 @@ class LidarSimulator:
         the result is orthonormal to ~1e-6 and within ~1 mm at 100 m of the exact pose).
         """
         knots = np.linspace(0.0, self.period_s, _POSE_KNOTS)
-        poses = [self.world.world_from_sensor(self.name, t + float(k)) for k in knots]
-        mats = np.array([p.rotation.as_matrix() for p in poses]).reshape(_POSE_KNOTS, 9)
-        origins = np.array([p.translation for p in poses])
+        # world_from_sensor at the knots composed in closed form (R_world_base from the
+        # ownship's cached rotation_matrix, then the mount) instead of scipy Rotations: equal
+        # to world_from_sensor to rounding (~1e-16), far inside the interpolation error above
+        mount = self.world.base_from_sensor(self.name)
+        r_mount = mount.rotation.as_matrix()
+        t_mount = np.asarray(mount.translation, float)
+        mats, origins = [], []
+        for k in knots:
+            own = self.world.ownship(t + float(k))
+            r_wb = own.rotation_matrix
+            mats.append(r_wb @ r_mount)
+            origins.append(r_wb @ t_mount + own.position)
+        mats = np.array(mats).reshape(_POSE_KNOTS, 9)
+        origins = np.array(origins)
+        pose_t = self.world.world_from_sensor(self.name, t)  # the truth's pose, as before
         offsets = self.column_offsets_s
         rot = np.column_stack([np.interp(offsets, knots, mats[:, i]) for i in range(9)]).reshape(-1, 3, 3)
         pos = np.column_stack([np.interp(offsets, knots, origins[:, i]) for i in range(3)])
-        return rot, pos, poses[0]
+        return rot, pos, pose_t
 
     # -- measurement -------------------------------------------------------------------------
     def measure(self, t: float) -> list[SimSample]:

@@ -38,7 +38,6 @@ import math
 from datetime import UTC, datetime
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from seawatch.config import AisConfig, GnssConfig, ImuConfig
 from seawatch.geometry.geodesy import LocalTangentPlane, yaw_enu_to_bearing
@@ -91,6 +90,50 @@ class _SlowProcess:
         return np.array([np.interp(t, self.grid, values[:, i]) for i in range(values.shape[1])])
 
 
+def _quat_from_matrix(m: np.ndarray) -> tuple[float, float, float, float]:
+    """Unit quaternion ``(x, y, z, w)`` of a rotation matrix (scipy's ``from_matrix`` method:
+    the largest of the diagonal and the trace picks the stable formula)."""
+    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = m.tolist()
+    trace = m00 + m11 + m22
+    diag = (m00, m11, m22)
+    best = max(range(3), key=lambda i: diag[i])
+    if trace > diag[best]:  # ties: the diagonal, as argmax([m00, m11, m22, trace])
+        q = [m21 - m12, m02 - m20, m10 - m01, 1.0 + trace]
+    else:
+        i = best
+        j, k = (i + 1) % 3, (i + 2) % 3
+        rows = ((m00, m01, m02), (m10, m11, m12), (m20, m21, m22))
+        q = [0.0, 0.0, 0.0, 0.0]
+        q[i] = 1.0 - trace + 2.0 * rows[i][i]
+        q[j] = rows[j][i] + rows[i][j]
+        q[k] = rows[k][i] + rows[i][k]
+        q[3] = rows[k][j] - rows[j][k]
+    n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    return q[0] / n, q[1] / n, q[2] / n, q[3] / n
+
+
+def _quat_from_rotvec(v) -> tuple[float, float, float, float]:
+    """Quaternion ``(x, y, z, w)`` of a rotation vector (scipy's ``from_rotvec``)."""
+    x, y, z = (float(c) for c in v)
+    angle = math.sqrt(x * x + y * y + z * z)
+    if angle <= 1e-3:  # Taylor series of sin(angle / 2) / angle
+        a2 = angle * angle
+        scale = 0.5 - a2 / 48.0 + a2 * a2 / 3840.0
+    else:
+        scale = math.sin(angle / 2.0) / angle
+    return x * scale, y * scale, z * scale, math.cos(angle / 2.0)
+
+
+def _quat_mul(p, q) -> tuple[float, float, float, float]:
+    """Hamilton product ``p q`` of ``(x, y, z, w)`` quaternions (scipy's ``Rotation p * q``)."""
+    px, py, pz, pw = p
+    qx, qy, qz, qw = q
+    return (pw * qx + px * qw + py * qz - pz * qy,
+            pw * qy - px * qz + py * qw + pz * qx,
+            pw * qz + px * qy - py * qx + pz * qw,
+            pw * qw - px * qx - py * qy - pz * qz)
+
+
 class ImuSimulator:
     """A strapdown IMU (see the module docstring).
 
@@ -127,7 +170,9 @@ class ImuSimulator:
     def true_state(self, t: float):
         """True ``(R_world_imu, body rates in the IMU frame, specific force in the IMU frame)``."""
         own = self.world.ownship(t)
-        r_wi = own.world_from_base.rotation.as_matrix() @ self._r_base_imu
+        # the closed-form R_world_base (equal to world_from_base.rotation.as_matrix() to
+        # rounding, ~1e-16) without building a scipy Rotation per sample
+        r_wi = own.rotation_matrix @ self._r_base_imu
         omega = self._r_base_imu.T @ own.angular_velocity
         h = 0.01  # the world's trajectory is tabulated every 20 ms: difference across it
         accel = (sensor_velocity(self.world, self.name, t + h) - sensor_velocity(self.world, self.name, t - h)) / (2 * h)
@@ -138,13 +183,14 @@ class ImuSimulator:
         cfg = self.config
         rng = frame_rng(self._base_key, t)
         r_wi, omega, force = self.true_state(t)
-        # one Rotation for both quaternions: scipy's from_matrix costs ~0.3 ms a call
-        rot_wi = Rotation.from_matrix(r_wi)
+        # quaternions in closed form on Python floats instead of scipy Rotations (~0.1 ms
+        # each): the same algorithms (from_matrix, from_rotvec, composition), equal to scipy's
+        # results to rounding (~1e-16), far below the attitude noise
+        q_true = _quat_from_matrix(r_wi)
         gyro_bias = self._slow.at(self._gyro_bias, t)
         accel_bias = self._slow.at(self._accel_bias, t)
         att_sigma = math.radians(cfg.attitude_noise_deg)
-        noisy_rot = rot_wi * Rotation.from_rotvec(rng.normal(0.0, att_sigma, 3))
-        q = noisy_rot.as_quat()
+        q = np.array(_quat_mul(q_true, _quat_from_rotvec(rng.normal(0.0, att_sigma, 3))))
         q = -q if q[3] < 0 else q
         gyro = omega + gyro_bias + rng.normal(0.0, cfg.gyro_noise_rad_s, 3)
         accel = force + accel_bias + rng.normal(0.0, cfg.accel_noise_m_s2, 3)
@@ -154,9 +200,8 @@ class ImuSimulator:
             angular_velocity_covariance=np.eye(3) * max(cfg.gyro_noise_rad_s, 1e-9) ** 2,
             linear_acceleration_covariance=np.eye(3) * max(cfg.accel_noise_m_s2, 1e-9) ** 2,
         )
-        q_true = rot_wi.as_quat()
-        q_true = -q_true if q_true[3] < 0 else q_true
-        truth = {"orientation_xyzw": q_true.tolist(), "angular_velocity": omega.tolist(),
+        q_true = [-c for c in q_true] if q_true[3] < 0 else list(q_true)
+        truth = {"orientation_xyzw": q_true, "angular_velocity": omega.tolist(),
                  "specific_force": force.tolist(), "gyro_bias": gyro_bias.tolist(),
                  "accel_bias": accel_bias.tolist()}
         return [SimSample(sample, truth)]

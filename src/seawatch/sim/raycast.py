@@ -148,7 +148,8 @@ def points_in_polygon(points_xy: np.ndarray, polygon: np.ndarray) -> np.ndarray:
     """Crossing-number point-in-polygon test, ``(M, 2)`` points against a ``(K, 2)`` polygon."""
     x, y = points_xy[:, 0:1], points_xy[:, 1:2]
     ax, ay = polygon[:, 0], polygon[:, 1]
-    bx, by = np.roll(ax, -1), np.roll(ay, -1)
+    # the next vertex of each edge: np.roll(a, -1) without its per-call overhead (same values)
+    bx, by = np.concatenate((ax[1:], ax[:1])), np.concatenate((ay[1:], ay[:1]))
     straddle = (ay > y) != (by > y)
     with np.errstate(divide="ignore", invalid="ignore"):
         x_cross = ax + (y - ay) * (bx - ax) / (by - ay)
@@ -293,6 +294,30 @@ def _compile_prism(polygon: np.ndarray, z0: float, z1: float) -> _Compiled:
 
 _HIT = {"sphere": _hit_sphere, "frustum": _hit_frustum, "prism": _hit_prism}
 
+_PRIM_SPHERES: dict[int, tuple] = {}
+
+
+def _prim_sphere(prim: _Compiled) -> tuple[np.ndarray, float]:
+    """Centre and squared radius of a sphere enclosing a compiled primitive (object frame),
+    inflated by 1e-6 relative plus 1 mm so that rounding never excludes a real hit (cached)."""
+    hit = _PRIM_SPHERES.get(id(prim))
+    if hit is None or hit[2] is not prim:
+        if prim.kind == "sphere":
+            centre, radius = np.asarray(prim.center, float), float(prim.radius)
+        else:
+            if prim.kind == "frustum":
+                cx, cy = float(prim.center[0]), float(prim.center[1])
+                half_xy = max(abs(prim.radius_bottom), abs(prim.radius_top))
+            else:
+                lo, hi = prim.polygon.min(axis=0), prim.polygon.max(axis=0)
+                cx, cy = 0.5 * float(lo[0] + hi[0]), 0.5 * float(lo[1] + hi[1])
+                half_xy = 0.5 * math.hypot(float(hi[0] - lo[0]), float(hi[1] - lo[1]))
+            centre = np.array([cx, cy, 0.5 * (prim.z0 + prim.z1)])
+            radius = math.hypot(half_xy, 0.5 * abs(prim.z1 - prim.z0))
+        radius = radius * (1.0 + 1e-6) + 1e-3
+        hit = _PRIM_SPHERES[id(prim)] = (centre, radius * radius, prim)
+    return hit[0], hit[1]
+
 
 @cache
 def _compiled_type(otype: ObjectType) -> tuple[tuple[_Compiled, ...], float, float, float]:
@@ -325,6 +350,8 @@ class _AzimuthBuckets:
         self.n = n
         az = np.arctan2(directions[:, 1], directions[:, 0])
         bucket = np.minimum(((az + math.pi) * (n / (2 * math.pi))).astype(np.int32), n - 1)
+        if n <= 32767:  # exact: a stable sort is unique; 16-bit keys take NumPy's radix sort
+            bucket = bucket.astype(np.int16)
         self.order = np.argsort(bucket, kind="stable")
         self.starts = np.searchsorted(bucket[self.order], np.arange(n + 1))
 
@@ -485,7 +512,15 @@ class Scene:
             above = (o[:, 2] > prism.z1) & (d[:, 2] < 0)
             if not np.any(above):
                 continue
-            idx = np.flatnonzero(above)
+            # only rays whose azimuth window reaches the top's bounding disc can hit it (the
+            # objects' conservative window; exact: the same rays pass the tests below)
+            plo, phi = prism.polygon.min(axis=0), prism.polygon.max(axis=0)
+            pc = 0.5 * (plo + phi)
+            win = self._window(buckets, centre, spread, float(pc[0]), float(pc[1]),
+                               0.5 * math.hypot(*(phi - plo)) + 1e-6, reach)
+            if win is None:
+                continue
+            idx = win[above[win]]
             t = (prism.z1 - o[idx, 2]) / d[idx, 2]
             keep = t < best[idx]
             idx, t = idx[keep], t[keep]
@@ -577,10 +612,29 @@ class Scene:
             t_obj = best[idx].copy()
             n_loc = np.zeros((len(idx), 3))
             for prim in prims:
-                t, nrm = _HIT[prim.kind](prim, p_loc, d_loc)
-                better = t < t_obj
-                t_obj[better] = t[better]
-                n_loc[better] = nrm[better]
+                # only rays that meet the primitive's bounding sphere (a slightly inflated,
+                # conservative test) are intersected with it: the intersections are per ray,
+                # so the hits are exactly those of intersecting every ray
+                sc, sr2 = _prim_sphere(prim)
+                ocx, ocy, ocz = p_loc[:, 0] - sc[0], p_loc[:, 1] - sc[1], p_loc[:, 2] - sc[2]
+                sb = ocx * d_loc[:, 0] + ocy * d_loc[:, 1] + ocz * d_loc[:, 2]
+                scc = ocx * ocx + ocy * ocy + ocz * ocz - sr2
+                sdisc = sb * sb - scc  # |d| = 1
+                near = (sdisc >= 0.0) & ((scc <= 0.0) | (sb <= 0.0))
+                sel = np.flatnonzero(near)
+                if len(sel) == 0:
+                    continue
+                if len(sel) == len(near):
+                    t, nrm = _HIT[prim.kind](prim, p_loc, d_loc)
+                    better = t < t_obj
+                    t_obj[better] = t[better]
+                    n_loc[better] = nrm[better]
+                    continue
+                t, nrm = _HIT[prim.kind](prim, p_loc[sel], d_loc[sel])
+                better = t < t_obj[sel]
+                jb = sel[better]
+                t_obj[jb] = t[better]
+                n_loc[jb] = nrm[better]
             better = t_obj < best[idx]
             if not np.any(better):
                 continue

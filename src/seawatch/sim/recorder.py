@@ -230,7 +230,7 @@ class _McapBagWriter:
             self.types[topic] = typename
         elif self.types[topic] != typename:
             raise ValueError(f"topic {topic!r} carries {self.types[topic]}, not {typename}")
-        data = bytes(rosmsgs.typestore().serialize_cdr(message, typename))
+        data = rosmsgs.serialize_cdr(message, typename)  # byte-identical to rosbags' serialize_cdr
         stamp_ns = int(stamp_ns)
         self._arrival += 1
         heapq.heappush(self._pending, (stamp_ns, self._arrival, channel, topic, data))

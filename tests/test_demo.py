@@ -22,3 +22,24 @@ def test_demo_runs_every_sensor_and_scores_against_truth(tmp_path):
     lidar = result.scores["lidar"]
     assert lidar["coverage"] > 0.05
     assert lidar["rmse_m"] < 10.0
+
+
+def test_run_writes_reports_and_summary(tmp_path):
+    import json
+
+    import pynmea2
+
+    result = run_demo(tmp_path, duration_s=3.0, seed=4, progress=False)
+    lines = (tmp_path / "obstacles.jsonl").read_text().splitlines()
+    assert len(lines) == result.reports and 25 <= len(lines) <= 30  # 10 Hz fusion ticks over 3 s
+    reports = [json.loads(line) for line in lines]
+    assert all(r["schema"] == "seawatch.obstacle_report" and r["version"] == 1 for r in reports)
+    stamps = [r["stamp_ns"] for r in reports]
+    assert stamps == sorted(stamps)
+    for sentence in (tmp_path / "nmea.txt").read_text().splitlines():
+        parsed = pynmea2.parse(sentence, check=True)  # raises on a wrong checksum
+        assert parsed.sentence_type in ("TTM", "TLL")
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["detections"] == result.detections
+    assert summary["degraded_sensors"] == []  # every sensor of the platform spoke throughout
+    assert "lidar/obstacles" in summary["stage_seconds"]

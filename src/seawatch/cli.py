@@ -141,6 +141,39 @@ def demo(
 
 
 @app.command()
+def run(
+    input_bag: Path = typer.Argument(..., help="ROS 2 MCAP bag (seawatch simulate output or a real recording)"),
+    config: str | None = typer.Option(None, "--config", help="platform config (default: the one the bag embeds)"),
+    out: Path = typer.Option(Path("out/run"), "--out", help="folder for obstacles.jsonl, nmea.txt, summary.json"),
+) -> None:
+    """Run the perception chains on a bag: lidar/radar obstacles, tracking, fusion, obstacle reports."""
+    from seawatch.demo import process_bag
+
+    if not input_bag.is_file():
+        typer.echo(f"{input_bag}: no such bag", err=True)
+        raise typer.Exit(2)
+    try:
+        cfg = load_config(config) if config is not None else None
+        result = process_bag(input_bag, out, cfg)
+    except ConfigError as exc:
+        typer.echo(f"invalid config\n{exc}", err=True)
+        raise typer.Exit(2) from None
+    except ValueError as exc:
+        typer.echo(str(exc), err=True)
+        raise typer.Exit(2) from None
+    console.print(
+        f"{input_bag}: {sum(result.messages.values())} messages, detections {result.detections}, "
+        f"{result.reports} obstacle reports in {result.process_wall_s:.1f} s -> {out}/obstacles.jsonl, "
+        f"nmea.txt, summary.json",
+        highlight=False,
+    )
+    if result.scores:
+        fused = result.scores["fused"]
+        console.print(f"ground truth in the bag: fused GOSPA {fused['gospa_mean']:.1f} m, coverage "
+                      f"{fused['coverage']:.2f}", highlight=False)
+
+
+@app.command()
 def simulate(
     scenario: str = typer.Option("gate", "--scenario", "-s", help="preset name (see --list) or a scenario YAML file"),
     duration: float | None = typer.Option(None, "--duration", help="simulated seconds (default: the scenario's)"),

@@ -113,3 +113,37 @@ def test_sign_is_detected_and_classified_without_error():
     box = truth["objects"][0]["box"]
     overlapping = [d for d in out if box_iou(d.box, box) > 0.2]
     assert overlapping, f"no detection on the sign {box}: {out}"
+
+
+def test_eval_detection_bag_mode(tmp_path):
+    """``seawatch eval detection --bag``: camera frames paired with /truth/<camera> of a 1 s bag."""
+    import json
+
+    from typer.testing import CliRunner
+
+    from seawatch.cli_detection import detection_eval_app
+    from seawatch.eval.detection import bag_frames
+    from seawatch.sim.camera import CameraSimulator
+    from seawatch.sim.presets import build_preset
+    from seawatch.sim.recorder import record
+    from seawatch.sim.world import World
+
+    world = World(build_preset("obstacle-field", 0, duration_s=1.0))
+    cam = [s for s in world.config.sensors if s.type == "camera"][0]
+    path = tmp_path / "one.mcap"
+    record(world, path, sensors=[CameraSimulator(world, cam)], progress=False)
+
+    frames = list(bag_frames(path, search="image", max_frames=2))
+    assert len(frames) == 2 and all(f["truth"] for f in frames)
+    res = CliRunner().invoke(detection_eval_app, ["--bag", str(path), "--frames", "2", "--json"])
+    assert res.exit_code == 0, res.output
+    out = json.loads(res.output)
+    assert set(out) == {"eq32", "no_eq32", "water_search"}
+    for r in out.values():
+        assert r["frames"] == 2 and r["n_truth"] > 0
+        assert set(r["bands"]) == {"0-20 m", "20-50 m", "50+ m"}
+        assert sum(b["n_truth"] for b in r["bands"].values()) == r["n_truth"]
+    # eq. 32 only removes boxes: never more true or false positives than without it
+    assert out["eq32"]["tp@AP50"] <= out["no_eq32"]["tp@AP50"]
+    assert out["eq32"]["fp@AP50"] <= out["no_eq32"]["fp@AP50"]
+    assert CliRunner().invoke(detection_eval_app, ["--bag", str(tmp_path / "none.mcap")]).exit_code == 2

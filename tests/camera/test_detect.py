@@ -19,27 +19,6 @@ from seawatch.eval.detection import average_precision
 from seawatch.geometry.horizon import HorizonLine
 
 
-def render(objects, sea_state=0, t=1.0, **cond):
-    from seawatch.sim.camera import CameraSimulator
-    from seawatch.sim.scenario import parse_scenario
-    from seawatch.sim.world import World
-
-    sc = parse_scenario({"name": "t", "platform": "wamv", "duration_s": 5.0,
-                         "ownship": {"speed_mps": 0.0}, "conditions": {"sea_state": sea_state, **cond},
-                         "objects": objects})
-    world = World(sc)
-    cam = [s for s in world.config.sensors if s.type == "camera"][0]
-    img, truth = CameraSimulator(world, cam).render(t)
-    hl = truth["horizon"]["line"]
-    return img, truth, HorizonLine(hl["theta"], hl["rho"]), cam
-
-
-@pytest.fixture(scope="module")
-def red_buoy():
-    # own ship at the origin heading north: a buoy 20 m ahead, 3 m to port
-    return render([{"type": "buoy_red", "x_m": -3.0, "y_m": 20.0}])
-
-
 def test_red_buoy_detected_with_label(red_buoy):
     img, truth, line, cam = red_buoy
     det = ClassicalDetector(camera_height_m=1.6, fy_px=cam.fy)
@@ -106,9 +85,9 @@ def test_mono_image_accepted(red_buoy):
     assert math.isfinite(sum(d.score for d in out))
 
 
-def test_sign_is_detected_and_classified_without_error():
+def test_sign_is_detected_and_classified_without_error(scene_renderer):
     # the shape-classification path (signs) once crashed on NumPy 2 (ndarray.ptp was removed)
-    img, truth, line, cam = render([{"type": "sign_triangle_green", "x_m": 2.0, "y_m": 15.0, "yaw_deg": 0.0}])
+    img, truth, line, cam = scene_renderer([{"type": "sign_triangle_green", "x_m": 2.0, "y_m": 15.0, "yaw_deg": 0.0}])
     out = ClassicalDetector(camera_height_m=1.6, fy_px=cam.fy)(img, line)
     box = truth["objects"][0]["box"]
     overlapping = [d for d in out if box_iou(d.box, box) > 0.2]

@@ -13,28 +13,8 @@ from seawatch.camera.sectors import SectorScores
 from seawatch.types import Detection
 
 
-def render(objects, sea_state=0, t=1.0):
-    from seawatch.geometry.horizon import HorizonLine
-    from seawatch.sim.camera import CameraSimulator
-    from seawatch.sim.scenario import parse_scenario
-    from seawatch.sim.world import World
-
-    sc = parse_scenario({"name": "t", "platform": "wamv", "duration_s": 5.0, "ownship": {"speed_mps": 0.0},
-                         "conditions": {"sea_state": sea_state}, "objects": objects})
-    world = World(sc)
-    cam = [s for s in world.config.sensors if s.type == "camera"][0]
-    img, truth = CameraSimulator(world, cam).render(t)
-    hl = truth["horizon"]["line"]
-    return img, truth, HorizonLine(hl["theta"], hl["rho"]), cam
-
-
-@pytest.fixture(scope="module")
-def scene():
-    return render([{"type": "buoy_red", "x_m": -3.0, "y_m": 20.0}])
-
-
-def test_red_buoy_range_and_bearing(scene):
-    img, truth, line, cam = scene
+def test_red_buoy_range_and_bearing(red_buoy):
+    img, truth, line, cam = red_buoy
     boxes = [d for d in ClassicalDetector(camera_height_m=1.6, fy_px=cam.fy)(img, line) if d.label == "buoy_red"]
     ranger = MonocularRanger.from_config(cam)
     dets = ranger.to_detections(boxes[:1], truth["stamp_ns"], horizon=line)
@@ -46,8 +26,8 @@ def test_red_buoy_range_and_bearing(scene):
     assert d.frame_id == "base_link" and d.covariance.shape == (3, 3)
 
 
-def test_sigma_grows_with_range(scene):
-    img, truth, line, cam = scene
+def test_sigma_grows_with_range(red_buoy):
+    img, truth, line, cam = red_buoy
     ranger = MonocularRanger.from_config(cam)
     v_h = float(line.v_at(640.0))
     near = ranger.range_bearing(BoxDetection((630, v_h + 60, 650, v_h + 80), "obstacle"), line)

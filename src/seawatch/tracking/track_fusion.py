@@ -36,6 +36,7 @@ from seawatch.tracking.association import chi2_gate_threshold, gnn_assign
 from seawatch.tracking.config import FusionConfig
 from seawatch.tracking.costs import small_inverse
 from seawatch.tracking.models import ConstantVelocity
+from seawatch.tracking.tracker import best_label
 from seawatch.types import Obstacle
 
 __all__ = ["FusedObstacle", "TrackFusion", "covariance_intersection", "rts_smooth"]
@@ -84,10 +85,7 @@ class FusedObstacle:
 
     @property
     def label(self) -> tuple[str, float]:
-        if not self.label_best:
-            return "obstacle", 1.0
-        label = max(self.label_best, key=self.label_best.get)
-        return label, self.label_best[label]
+        return best_label(self.label_best)
 
 
 class TrackFusion:

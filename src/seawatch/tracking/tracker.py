@@ -171,10 +171,15 @@ class TrackState:
 
     @property
     def label(self) -> tuple[str, float]:
-        if not self.label_best:
-            return "obstacle", 1.0
-        label = max(self.label_best, key=self.label_best.get)
-        return label, self.label_best[label]
+        return best_label(self.label_best)
+
+
+def best_label(label_best: dict) -> tuple[str, float]:
+    """The label with the best probability seen so far (``"obstacle"``, 1.0 when none)."""
+    if not label_best:
+        return "obstacle", 1.0
+    label = max(label_best, key=label_best.get)
+    return label, label_best[label]
 
 
 class MofNInitiator:

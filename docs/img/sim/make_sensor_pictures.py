@@ -21,19 +21,24 @@ from seawatch.sim.world import World  # noqa: E402
 OUT = Path(__file__).resolve().parent
 
 
+def scatter_by_truth(ax, xyz, ids, size, object_colour=None):
+    """Points coloured by their ground-truth label: objects, clutter (id 0), land (id < 0)."""
+    for mask, colour, label in ((ids > 0, object_colour, "objects"), (ids == 0, "0.6", "spray / sea clutter"),
+                                (ids < 0, "saddlebrown", "land / pier")):
+        if not mask.any():
+            continue
+        if colour is None:
+            ax.scatter(xyz[mask, 0], xyz[mask, 1], s=size, c=ids[mask] % 10, cmap="tab10", label=label)
+        else:
+            ax.scatter(xyz[mask, 0], xyz[mask, 1], s=size, c=colour, label=label)
+
+
 def lidar_picture(world: World, t: float) -> None:
     cfg = world.config.sensor("lidar")
     cloud = LidarSimulator(world, cfg).measure(t)[0].message
     xyz, ids = np.asarray(cloud.xyz), np.asarray(cloud.fields["object_id"])
     fig, ax = plt.subplots(figsize=(7, 7))
-    for mask, colour, label in ((ids > 0, None, "objects"), (ids == 0, "0.6", "spray / sea clutter"),
-                                (ids < 0, "saddlebrown", "land / pier")):
-        if not mask.any():
-            continue
-        if colour is None:
-            ax.scatter(xyz[mask, 0], xyz[mask, 1], s=1.5, c=ids[mask] % 10, cmap="tab10", label=label)
-        else:
-            ax.scatter(xyz[mask, 0], xyz[mask, 1], s=1.5, c=colour, label=label)
+    scatter_by_truth(ax, xyz, ids, 1.5)
     ax.set_aspect("equal")
     ax.set_xlabel("x forward (m)")
     ax.set_ylabel("y left (m)")
@@ -61,10 +66,7 @@ def radar_picture(world: World, t: float) -> None:
     ax.set_title(f"Radar sweep: {inten.shape[0]} spokes x {inten.shape[1]} cells (bow up)")
     ax2 = fig.add_subplot(1, 2, 2)
     xyz, ids = np.asarray(cloud.xyz), np.asarray(cloud.fields["object_id"])
-    for mask, colour, label in ((ids > 0, "tab:red", "objects"), (ids == 0, "0.6", "sea clutter"),
-                                (ids < 0, "saddlebrown", "land")):
-        if mask.any():
-            ax2.scatter(xyz[mask, 0], xyz[mask, 1], s=2, c=colour, label=label)
+    scatter_by_truth(ax2, xyz, ids, 2, object_colour="tab:red")
     ax2.set_aspect("equal")
     ax2.set_xlabel("x forward (m)")
     ax2.set_ylabel("y left (m)")

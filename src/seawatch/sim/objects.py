@@ -192,6 +192,17 @@ def _sign(shape: str, colour: Colour) -> ObjectType:
     )
 
 
+def _post(colour_name: str, colour: Colour, reflectivity: float) -> ObjectType:
+    # RobotX gate posts: tall coloured cylinders (Taylor Made Sur-Mark, 1.8 m); the detector
+    # sees them as buoys of their colour
+    return ObjectType(
+        f"post_{colour_name}", "buoy",
+        (Primitive("frustum", colour, z0=-0.2, z1=1.8, radius_bottom=0.2, radius_top=0.2),),
+        lidar_reflectivity=reflectivity, rcs_m2=1.0, rcs_mmwave_m2=0.8, label=f"buoy_{colour_name}",
+        safety_radius_m=3.0,
+    )
+
+
 def _build_catalogue() -> dict[str, ObjectType]:
     types: list[ObjectType] = []
     for cname, colour in (("red", RED), ("green", GREEN), ("blue", BLUE), ("black", BLACK),
@@ -207,22 +218,9 @@ def _build_catalogue() -> dict[str, ObjectType]:
             lidar_reflectivity=0.4, rcs_m2=0.4, rcs_mmwave_m2=0.3, safety_radius_m=3.0,
             notes="generic surface float (the 16th target type)",
         ),
-        ObjectType(
-            # RobotX gate posts: tall coloured cylinders (Taylor Made Sur-Mark, 1.8 m)
-            "post_red", "buoy",
-            (Primitive("frustum", RED, z0=-0.2, z1=1.8, radius_bottom=0.2, radius_top=0.2),),
-            lidar_reflectivity=0.5, rcs_m2=1.0, rcs_mmwave_m2=0.8, label="buoy_red", safety_radius_m=3.0,
-        ),
-        ObjectType(
-            "post_green", "buoy",
-            (Primitive("frustum", GREEN, z0=-0.2, z1=1.8, radius_bottom=0.2, radius_top=0.2),),
-            lidar_reflectivity=0.5, rcs_m2=1.0, rcs_mmwave_m2=0.8, label="buoy_green", safety_radius_m=3.0,
-        ),
-        ObjectType(
-            "post_white", "buoy",
-            (Primitive("frustum", WHITE, z0=-0.2, z1=1.8, radius_bottom=0.2, radius_top=0.2),),
-            lidar_reflectivity=0.7, rcs_m2=1.0, rcs_mmwave_m2=0.8, label="buoy_white", safety_radius_m=3.0,
-        ),
+        _post("red", RED, 0.5),
+        _post("green", GREEN, 0.5),
+        _post("white", WHITE, 0.7),
         ObjectType(
             "sphere_black", "buoy",
             (Primitive("sphere", BLACK, center=(0.0, 0.0, 0.35), radius=0.5),),

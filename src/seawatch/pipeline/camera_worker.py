@@ -1,0 +1,143 @@
+"""The camera chain in a child process: frames in, :class:`CameraResult` out, in order.
+
+``seawatch run`` does the camera chain (:class:`~seawatch.pipeline.camera_chain.CameraChain`) in
+one worker: a thread of the main process (``RunOptions.camera_worker="thread"``) or, by
+default, this child process (``"process"``): ``python -m seawatch.pipeline.camera_worker``, a
+fresh interpreter, so the chain's NumPy/OpenCV work runs beside the main process's Python work
+instead of sharing its GIL. Frames go to the child's stdin and results come back on its stdout
+as length-prefixed pickles, each pipe served by a thread of the parent (so neither side ever
+blocks the other: the main thread only queues a frame, and collects a result when the pipeline
+needs it). Frames are processed strictly in order (the chain's horizon filter has state), so
+the results are those of the same chain run inline (tested through ``seawatch run``).
+
+:meth:`CameraProcess.submit` returns a :class:`concurrent.futures.Future`; an exception in the
+chain comes back as the future's exception, and a dead child fails every pending future with a
+``RuntimeError`` naming its exit code.
+"""
+
+from __future__ import annotations
+
+import pickle
+import struct
+import sys
+from concurrent.futures import Future
+
+__all__ = ["CameraProcess"]
+
+
+def _write(stream, item) -> None:
+    data = pickle.dumps(item, protocol=pickle.HIGHEST_PROTOCOL)
+    stream.write(struct.pack("<Q", len(data)))
+    stream.write(data)
+    stream.flush()
+
+
+def _read(stream):
+    head = stream.read(8)
+    if len(head) < 8:
+        return None
+    (n,) = struct.unpack("<Q", head)
+    return pickle.loads(stream.read(n))
+
+
+class CameraProcess:
+    """A :class:`~seawatch.pipeline.camera_chain.CameraChain` for ``camera_config`` in a child process."""
+
+    def __init__(self, camera_config, options):
+        import queue
+        import subprocess
+        import threading
+
+        self._proc = subprocess.Popen([sys.executable, "-m", "seawatch.pipeline.camera_worker"],
+                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE, bufsize=1 << 20)
+        self._requests: queue.Queue = queue.Queue()
+        self._pending: queue.Queue = queue.Queue()  # futures in submission order
+        self._requests.put(("init", camera_config, options))
+        self._writer = threading.Thread(target=self._write_loop, name="camera-worker-in", daemon=True)
+        self._reader = threading.Thread(target=self._read_loop, name="camera-worker-out", daemon=True)
+        self._writer.start()
+        self._reader.start()
+
+    def submit(self, frame, nav, keep_image: bool = False) -> Future:
+        future: Future = Future()
+        self._pending.put(future)
+        self._requests.put(("frame", frame, nav, keep_image))
+        return future
+
+    def _write_loop(self) -> None:
+        stdin = self._proc.stdin
+        while True:
+            item = self._requests.get()
+            if item is None:
+                break
+            try:
+                _write(stdin, item)
+            except (BrokenPipeError, OSError, ValueError):
+                break
+        try:
+            stdin.close()
+        except OSError:
+            pass
+
+    def _read_loop(self) -> None:
+        stdout = self._proc.stdout
+        while True:
+            try:
+                item = _read(stdout)
+            except Exception:  # noqa: BLE001 - a torn pickle: the child died mid-write
+                item = None
+            if item is None:
+                break
+            future = self._pending.get()
+            kind, payload = item
+            if kind == "ok":
+                future.set_result(payload)
+            else:
+                future.set_exception(payload if isinstance(payload, BaseException) else RuntimeError(str(payload)))
+        code = self._proc.wait()
+        while not self._pending.empty():
+            self._pending.get().set_exception(RuntimeError(f"the camera worker process ended (exit code {code})"))
+
+    def close(self) -> None:
+        """Finish the queued frames, then stop the child."""
+        self._requests.put(None)
+        self._writer.join(timeout=60.0)
+        self._reader.join(timeout=60.0)
+        if self._proc.poll() is None:
+            self._proc.terminate()
+            self._proc.wait(timeout=5.0)
+
+
+def _child_main() -> None:
+    import warnings
+
+    warnings.simplefilter("ignore")
+    from seawatch.pipeline.camera_chain import CameraChain
+
+    stdin, stdout = sys.stdin.buffer, sys.stdout.buffer
+    chain = None
+    while True:
+        item = _read(stdin)
+        if item is None:
+            return
+        if item[0] == "init":
+            chain = CameraChain(item[1], item[2])
+            continue
+        _, frame, nav, keep = item
+        try:
+            result = ("ok", chain.process(frame, nav, keep))
+        except Exception as exc:  # noqa: BLE001 - handed to the parent's future
+            result = ("error", exc)
+        try:
+            _write(stdout, result)
+        except BrokenPipeError:
+            return
+        except (pickle.PicklingError, TypeError, AttributeError):  # an exception that does not pickle
+            _write(stdout, ("error", RuntimeError(repr(result[1]))))
+
+
+if __name__ == "__main__":
+    # through the package module, so that pickles name the real classes
+    from seawatch.pipeline.camera_worker import _child_main as _main
+
+    _main()

@@ -1,0 +1,320 @@
+"""End to end: ``seawatch run`` on a short simulated harbor bag, intact and damaged.
+
+One 4 s recording of the harbor scenario with every sensor is simulated once per module; the
+damaged variants are rewritten from it with the ``mcap`` library: a lidar that drops out for
+1.8 s mid-run (the issue's 10 s dropout, scaled down to the short bag), undecodable JPEGs and a
+black frame, duplicated and late (out-of-order) messages, and a file cut in half. A second,
+camera-only recording points the camera at the sky (no horizon in view). Nothing may crash,
+and the summary must say what happened.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap.writer import CompressionType, Writer
+
+from seawatch.pipeline.end_to_end import RunOptions, process_bag
+
+DURATION_S = 3.0
+#: robustness runs skip the two slow outputs and the worker processes' start-up (all of them
+#: are checked on the intact bag, and the inline run is compared with it)
+LEAN = {"perception_mcap": False, "report_html": False, "reader": "inline", "camera_worker": "inline"}
+
+
+@pytest.fixture(scope="module")
+def harbor_bag(tmp_path_factory):
+    from seawatch.sim.presets import build_preset
+    from seawatch.sim.recorder import record
+    from seawatch.sim.world import World
+
+    path = tmp_path_factory.mktemp("e2e") / "harbor.mcap"
+    record(World(build_preset("harbor", 1, duration_s=DURATION_S)), path, progress=False)
+    return path
+
+
+@pytest.fixture(scope="module")
+def intact_run(harbor_bag, tmp_path_factory):
+    out = tmp_path_factory.mktemp("intact")
+    return process_bag(harbor_bag, out), out
+
+
+def _rewrite(src, dst, edit, chunk_size=32 * 1024):
+    """Copy an MCAP file message by message; ``edit(list of [topic, log_time, data])`` returns
+    the list to write, in file order (small chunks keep a moved message in a later chunk)."""
+    with open(src, "rb") as f:
+        reader = make_reader(f)
+        metadata = [(m.name, dict(m.metadata)) for m in reader.iter_metadata()]
+        items, channels = [], {}
+        for schema, channel, message in reader.iter_messages(log_time_order=False):
+            channels[channel.topic] = (schema, channel)
+            items.append([channel.topic, message.log_time, message.data])
+    items = edit(items)
+    with open(dst, "wb") as f:
+        writer = Writer(f, chunk_size=chunk_size, compression=CompressionType.ZSTD)
+        writer.start(profile="ros2", library="test")
+        for name, data in metadata:
+            writer.add_metadata(name, data)
+        ids = {}
+        for topic, (schema, channel) in channels.items():
+            sid = writer.register_schema(schema.name, schema.encoding, schema.data)
+            ids[topic] = writer.register_channel(topic, channel.message_encoding, sid, dict(channel.metadata))
+        for seq, (topic, log_time, data) in enumerate(items):
+            writer.add_message(ids[topic], log_time, data, log_time, sequence=seq)
+        writer.finish()
+    return dst
+
+
+def _start_ns(items):
+    return min(t for _, t, _ in items)
+
+
+def _lines(path):
+    return [json.loads(line) for line in path.read_text().splitlines()]
+
+
+# -- the intact bag ------------------------------------------------------------------------------
+
+
+def test_intact_run_writes_every_output_and_scores_each_stage(intact_run):
+    result, out = intact_run
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "complete" and not s["truncated"] and s["errors"] == {}
+    assert set(s["outputs"]) == {"obstacles.jsonl", "nmea.txt", "summary.json", "perception.mcap", "report.html"}
+    assert s["degraded_sensors"] == []
+    assert not any(item.startswith(("camera chain", "perception.mcap", "report.html")) for item in s["not_yet"])
+    # 10 Hz reports over the run, in time order
+    reports = _lines(out / "obstacles.jsonl")
+    assert len(reports) == result.reports and 25 <= len(reports) <= 30
+    assert [r["stamp_ns"] for r in reports] == sorted(r["stamp_ns"] for r in reports)
+    # the camera chain ran at 2 Hz of the 15 Hz stream, found objects and fed its tracker
+    cam = s["camera"]["front"]
+    assert cam["frames"] == 45 and cam["processed"] == 6 and cam["before_nav"] == 1
+    assert cam["decimated"] == 45 - 6 - 1
+    assert s["detections"]["front"] > 0 and s["tracker_stats"]["front"]["scans"] > 0
+    # evaluation against the bag's ground truth, every stage
+    ev = s["evaluation"]
+    horizon = next(v for k, v in ev.items() if k.startswith("Horizon"))[0]
+    assert horizon["frames"] == 6 and horizon["median position error px"] < 10.0
+    assert horizon["median angle error deg"] < 1.0
+    det = next(v for k, v in ev.items() if k.startswith("Camera detection"))[0]
+    assert det["truths"] > 0 and 0.0 < det["AP35"] <= 1.0 and det["TP"] > 0
+    cloud = next(v for k, v in ev.items() if k.startswith("Point-cloud"))
+    lidar_all = next(r for r in cloud if r["sensor"] == "lidar" and r["band m"] == "all")
+    assert lidar_all["TP"] > 0 and lidar_all["precision"] > 0.5
+    tracking = next(v for k, v in ev.items() if k.startswith("Tracking"))
+    assert {r["sensor"] for r in tracking} == {"lidar", "radar", "mmwave", "front", "fused"}
+    for row in tracking:
+        assert 0.0 <= row["GOSPA m"] <= 20.0 * math.sqrt(40)  # bounded by c and the target count
+    assert result.scores["fused"]["coverage"] > 0.0
+
+
+def test_run_record_samples_carry_horizon_boxes_truth_and_lidar(intact_run):
+    result, _ = intact_run
+    rec = result.record
+    assert len(rec.samples) == 4
+    stamps = [f.stamp_ns for f in rec.samples]
+    assert stamps == sorted(stamps) and len(set(stamps)) == 4
+    span = (stamps[-1] - stamps[0]) * 1e-9
+    assert span > 0.5 * DURATION_S  # spread over the run, not the first four frames
+    for frame in rec.samples:
+        assert frame.rgb.shape == (720, 1280, 3)
+        assert frame.horizon is not None and frame.truth_horizon is not None
+        theta, rho = frame.horizon
+        t_theta, t_rho = frame.truth_horizon
+        # both lines cross the centre column within a few pixels of each other
+        uc = 639.5
+        v = (rho + uc * math.sin(theta)) / math.cos(theta)
+        tv = (t_rho + uc * math.sin(t_theta)) / math.cos(t_theta)
+        assert abs(v - tv) < 15.0
+        assert frame.truth_boxes
+        if frame.lidar_uv is not None and len(frame.lidar_uv):
+            assert np.all((frame.lidar_uv >= -0.5) & (frame.lidar_uv < [1279.5, 719.5]))
+            assert np.all((frame.lidar_range_m > 0) & (frame.lidar_range_m < 110.0))
+    assert sum(f.lidar_uv is not None and len(f.lidar_uv) > 0 for f in rec.samples) >= 2
+    assert rec.ownship and rec.tracks and rec.truth
+    assert {"lidar/obstacles", "front/detection", "fusion"} <= set(rec.stage_seconds)
+
+
+def test_worker_processes_do_not_change_the_result(harbor_bag, intact_run, tmp_path):
+    _, out = intact_run
+    assert intact_run[0].summary["options"]["reader"] == "process"
+    assert intact_run[0].summary["options"]["camera_worker"] == "process"
+    process_bag(harbor_bag, tmp_path, **LEAN)
+    assert (tmp_path / "obstacles.jsonl").read_text() == (out / "obstacles.jsonl").read_text()
+    assert (tmp_path / "nmea.txt").read_text() == (out / "nmea.txt").read_text()
+
+
+# -- damaged input -------------------------------------------------------------------------------
+
+
+def test_sensor_dropout_is_reported_and_the_others_carry_on(harbor_bag, intact_run, tmp_path):
+    """The lidar is silent from 0.8 s to 2.6 s (scaled-down version of the issue's 10 s)."""
+    def edit(items):
+        t0 = _start_ns(items)
+        return [it for it in items if not (it[0] == "/lidar/points" and t0 + 0.8e9 <= it[1] < t0 + 2.6e9)]
+
+    bag = _rewrite(harbor_bag, tmp_path / "dropout.mcap", edit)
+    result = process_bag(bag, tmp_path / "out", **LEAN)
+    s = result.summary
+    assert s["errors"] == {} and s["status"] == "complete"
+    degraded = {d["sensor"]: d for d in s["degraded_sensors"]}
+    assert set(degraded) == {"lidar"}
+    assert 1.8 <= degraded["lidar"]["longest_gap_s"] <= 2.0
+    intact = intact_run[0].summary
+    assert s["messages"]["lidar"] == intact["messages"]["lidar"] - 18
+    # the radar, the mmWave radar and the camera are untouched; reports go on through the gap
+    for sensor in ("radar", "mmwave", "front"):
+        assert s["detections"][sensor] == intact["detections"][sensor]
+    stamps = [r["stamp_ns"] for r in _lines(tmp_path / "out" / "obstacles.jsonl")]
+    assert len(stamps) == intact["reports"] and max(np.diff(stamps)) == 100_000_000
+
+
+def test_corrupt_images_duplicates_and_late_messages_are_counted(harbor_bag, tmp_path):
+    import cv2
+
+    from seawatch.io.rosmsgs import typestore
+
+    store = typestore()
+
+    def edit(items):
+        cams = [it for it in items if it[0] == "/camera/front/image_raw/compressed"]
+        # the first frame after the first nav fix (always processed) becomes a black image: the
+        # quality gate skips it
+        msg = store.deserialize_cdr(cams[1][2], "sensor_msgs/msg/CompressedImage")
+        ok, jpeg = cv2.imencode(".jpg", np.zeros((720, 1280, 3), np.uint8))
+        msg.data = np.frombuffer(jpeg.tobytes(), np.uint8)
+        cams[1][2] = store.serialize_cdr(msg, "sensor_msgs/msg/CompressedImage")
+        # two frames lose their JPEG start marker: undecodable
+        for it in cams[10:12]:
+            data = bytearray(it[2])
+            k = data.find(b"\xff\xd8\xff")
+            data[k:k + 3] = b"\x00\x00\x00"
+            it[2] = bytes(data)
+        lidar = [i for i, it in enumerate(items) if it[0] == "/lidar/points"]
+        out = list(items)
+        for i in sorted(lidar[5:10], reverse=True):  # five lidar scans written twice
+            out.insert(i + 1, list(items[i]))
+        # three lidar scans written half a second later in the file: they arrive late
+        moved = [items[i] for i in lidar[20:23]]
+        out = [it for it in out if not any(it is m for m in moved)]
+        t_late = moved[-1][1] + 0.5e9
+        at = next(k for k, it in enumerate(out) if it[1] >= t_late)
+        return out[:at] + moved + out[at:]
+
+    bag = _rewrite(harbor_bag, tmp_path / "damaged.mcap", edit)
+    result = process_bag(bag, tmp_path / "out", **LEAN)
+    s = result.summary
+    assert s["errors"] == {} and s["status"] == "complete"
+    assert s["reader"]["corrupt"] == 2
+    assert s["camera"]["front"]["frames"] == 43
+    assert s["camera"]["front"]["skipped"] == {"flat image (no contrast)": 1}
+    assert s["duplicate_messages"] == {"lidar": 5}
+    assert s["late_messages"] == {"lidar": 3}
+    assert s["reader"]["out_of_order"] >= 3
+    assert s["detections"]["front"] > 0  # the other frames still give detections
+    assert s["degraded_sensors"] == []
+
+
+def test_truncated_bag_keeps_what_was_read(harbor_bag, intact_run, tmp_path):
+    cut = tmp_path / "cut.mcap"
+    data = harbor_bag.read_bytes()
+    cut.write_bytes(data[: len(data) // 2])
+    with pytest.warns(UserWarning, match="truncated"):
+        result = process_bag(cut, tmp_path / "out", **LEAN)
+    s = result.summary
+    assert s["truncated"] is True and s["status"] == "complete" and s["errors"] == {}
+    reports = _lines(tmp_path / "out" / "obstacles.jsonl")
+    full = intact_run[0].summary
+    assert 5 <= len(reports) < full["reports"]
+    assert s["stream_seconds"] < full["stream_seconds"]
+    assert json.loads((tmp_path / "out" / "summary.json").read_text())["truncated"] is True
+
+
+def test_camera_without_horizon_is_degraded_not_crashed(tmp_path):
+    """A camera pitched 40 degrees up sees only sky: no horizon in view, no detections."""
+    from seawatch.config import load_config
+    from seawatch.sim.presets import build_preset
+    from seawatch.sim.recorder import record
+    from seawatch.sim.world import World
+
+    base = load_config("simulated")
+    sensors = []
+    for s in base.sensors:
+        if s.type == "camera":
+            sensors.append(s.model_copy(update={"mount": s.mount.model_copy(update={"pitch_deg": -40.0})}))
+        elif s.type in ("imu", "gnss"):
+            sensors.append(s)
+    config = base.model_copy(update={"sensors": sensors})
+    bag = tmp_path / "sky.mcap"
+    record(World(build_preset("harbor", 1, duration_s=1.2), config), bag, progress=False)
+    result = process_bag(bag, tmp_path / "out", **LEAN)
+    s = result.summary
+    assert s["errors"] == {}
+    cam = s["camera"]["front"]
+    assert cam["processed"] == 3
+    assert sum(cam["degraded"].values()) == 3
+    assert all(reason.startswith(("horizon out of view", "no horizon found")) for reason in cam["degraded"])
+    assert s["detections"]["front"] == 0
+    degraded = {d["sensor"]: d["reason"] for d in s["degraded_sensors"]}
+    assert "front" in degraded and "3 of 3 processed frames" in degraded["front"]
+
+
+def test_cli_run_reports_bad_input(tmp_path):
+    from typer.testing import CliRunner
+
+    from seawatch.cli import app
+
+    runner = CliRunner()
+    missing = runner.invoke(app, ["run", str(tmp_path / "nope.mcap")])
+    assert missing.exit_code == 2 and "no such bag" in missing.output
+    junk = tmp_path / "junk.mcap"
+    junk.write_bytes(b"not an mcap file at all")
+    bad = runner.invoke(app, ["run", str(junk), "--out", str(tmp_path / "o")])
+    assert bad.exit_code == 2 and "not an MCAP file" in bad.output
+    opt = runner.invoke(app, ["run", str(junk), "--detect-scale", "3"])
+    assert opt.exit_code == 2 and "detect_scale" in opt.output
+
+
+def test_run_options_reject_bad_values():
+    with pytest.raises(ValueError, match="camera_rate_hz"):
+        RunOptions(camera_rate_hz=-1)
+    with pytest.raises(ValueError, match="samples"):
+        RunOptions(samples=-2)
+
+
+def test_projected_lidar_points_land_on_their_objects(harbor_bag):
+    """Lidar points of simulated objects, projected into the camera as the report draws them,
+    fall inside the camera truth box of the same object (independent simulator truth)."""
+    from seawatch.io.bag import BagReader, Truth
+    from seawatch.pipeline.end_to_end import _EndToEnd
+    from seawatch.types import PointCloud
+
+    run = _EndToEnd(harbor_bag, None, None, RunOptions(**LEAN), None)
+    chain = run.chains["front"]
+    scans, boxes = {}, {}
+    for m in BagReader(harbor_bag):
+        if isinstance(m, PointCloud) and m.sensor == "lidar":
+            scans[m.stamp_ns] = m
+        elif isinstance(m, Truth) and m.sensor == "front":
+            boxes[m.stamp_ns] = {o["object_id"]: o["box"] for o in m.data["objects"]}
+    inside = total = 0
+    for stamp, cloud in scans.items():
+        near = [t for t in boxes if abs(t - stamp) < 2_000_000]  # 10 Hz scans meet 15 Hz frames at 5 Hz
+        if not near:
+            continue
+        ids = np.asarray(cloud.fields["object_id"])
+        for oid in set(ids[ids > 0].tolist()) & set(boxes[near[0]]):
+            run.recent_lidar.clear()
+            run.recent_lidar.append((stamp, np.asarray(cloud.xyz, float)[ids == oid], "lidar"))
+            uv, rng = run._project_lidar(chain, near[0])
+            u0, v0, u1, v1 = boxes[near[0]][oid]
+            total += len(uv)
+            inside += int(np.count_nonzero((uv[:, 0] >= u0 - 3) & (uv[:, 0] <= u1 + 3)
+                                           & (uv[:, 1] >= v0 - 3) & (uv[:, 1] <= v1 + 3)))
+    assert total >= 30
+    assert inside / total > 0.9

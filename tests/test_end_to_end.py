@@ -318,3 +318,37 @@ def test_projected_lidar_points_land_on_their_objects(harbor_bag):
                                            & (uv[:, 1] >= v0 - 3) & (uv[:, 1] <= v1 + 3)))
     assert total >= 30
     assert inside / total > 0.9
+
+
+def test_perception_mcap_has_camera_calibration_and_class_safety_radii(intact_run):
+    """perception.mcap: one CameraCalibration per camera (from the config's intrinsics) and map
+    discs of the class safety radius of each fused obstacle (MapConfig, WAM-V III.F)."""
+    from mcap.reader import make_reader
+
+    from seawatch.mapping.config import MapConfig, safety_class
+
+    _, out = intact_run
+    calibrations, map_updates, track_updates = [], [], []
+    with (out / "perception.mcap").open("rb") as f:
+        for _, channel, message in make_reader(f).iter_messages():
+            if channel.topic == "/seawatch/front/calibration":
+                calibrations.append(json.loads(message.data))
+            elif channel.topic == "/seawatch/map":
+                map_updates.append(json.loads(message.data))
+            elif channel.topic == "/seawatch/tracks":
+                track_updates.append(json.loads(message.data))
+    assert len(calibrations) == 1
+    k = calibrations[0]["K"]
+    assert (calibrations[0]["width"], calibrations[0]["height"]) == (1280, 720)
+    assert k[0] > 0 and k[2] == pytest.approx(639.5, abs=1.0) and k[8] == 1.0
+    radii = MapConfig().safety_radius_m
+    assert len(map_updates) == len(track_updates) > 0
+    checked = 0
+    for tracks, discs in zip(track_updates, map_updates, strict=True):
+        label = {e["id"].split("/")[1]: dict((m["key"], m["value"]) for m in e["metadata"])["label"]
+                 for e in tracks["entities"]}
+        for e in discs["entities"]:
+            expected = radii.get(safety_class(label[e["id"].split("/")[1]]), radii["obstacle"])
+            assert e["cylinders"][0]["size"]["x"] == pytest.approx(2 * expected)
+            checked += 1
+    assert checked > 0

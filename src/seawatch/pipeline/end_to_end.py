@@ -63,6 +63,7 @@ from typing import Any
 import numpy as np
 
 from seawatch.geometry.geodesy import LocalTangentPlane
+from seawatch.mapping.config import MapConfig, safety_class
 from seawatch.geometry.transforms import RigidTransform, camera_optical_from_body
 from seawatch.pipeline.bag_source import MessageStub
 from seawatch.pipeline.camera_chain import CameraChain, CameraChainOptions, CameraResult
@@ -70,6 +71,8 @@ from seawatch.types import CameraFrame, NavState, PointCloud, RadarSweep
 
 __all__ = ["FUSION_PERIOD_NS", "SCORING_RANGE_M", "RunOptions", "RunResult", "process_bag"]
 
+#: the default perception map config: its class safety radii draw the map discs in perception.mcap
+_MAP_CONFIG = MapConfig()
 #: objects farther than this from the own ship are not scored (the lidar's 100 m reach)
 SCORING_RANGE_M = 100.0
 #: the default fusion (phase two) and obstacle report period: 10 Hz of stream time
@@ -316,6 +319,7 @@ class _EndToEnd:
         self.cloud_frames: Counter = Counter()
         self.recent_lidar: deque = deque(maxlen=8)  # (stamp, xyz in the lidar frame, lidar name)
         self.last_mcap_cloud: dict[str, int] = {}
+        self.mcap_calibrated: set[str] = set()
         self.history_ns = int(options.history_period_s * 1e9)
         self.period_ns = int(round(1e9 / options.fusion_rate_hz))
         self.next_history: dict[str, int] = {}
@@ -372,6 +376,12 @@ class _EndToEnd:
                             mount = mount @ camera_optical_from_body().inverse()
                         self.mcap.static_transform("base_link", child, mount.translation,
                                                    mount.rotation.as_quat())
+
+    @staticmethod
+    def _safety_radius(obstacle) -> float:
+        """The perception map's safety radius of the obstacle's class (WAM-V III.F, MapConfig)."""
+        radii = _MAP_CONFIG.safety_radius_m
+        return float(radii.get(safety_class(obstacle.label), radii["obstacle"]))
 
     @staticmethod
     def _frame_id(sensor_cfg) -> str:
@@ -591,6 +601,12 @@ class _EndToEnd:
         cfg = self.chains[sensor].cfg
         frame_id = item.frame.frame_id
         if self.mcap is not None:
+            if sensor not in self.mcap_calibrated:  # once per camera: Foxglove draws 3D over the image with it
+                self.mcap_calibrated.add(sensor)
+                k = np.array([[cfg.fx, 0.0, cfg.cx], [0.0, cfg.fy, cfg.cy], [0.0, 0.0, 1.0]])
+                dist = list(cfg.distortion)[:5] if len(cfg.distortion) in (4, 5) else None
+                self._mcap("calibration", item.stamp_ns, sensor, k, int(cfg.width), int(cfg.height), frame_id,
+                           distortion=dist)
             self._mcap("image", item.stamp_ns, sensor, item.frame.image, frame_id)
             if not res.skipped:
                 self._mcap("detections", item.stamp_ns, sensor,
@@ -816,7 +832,7 @@ class _EndToEnd:
             self._add_time("output/reports", time.perf_counter() - t0)
         if obstacles is not None and self.mcap is not None:
             self._mcap("tracks", stamp, obstacles)
-            self._mcap("obstacle_map", stamp, obstacles)
+            self._mcap("obstacle_map", stamp, obstacles, safety_radius_m=self._safety_radius)
 
     # -- the end ---------------------------------------------------------------------------------
     def _degraded(self) -> list[dict]:

@@ -22,19 +22,20 @@ def scene(seed=0):
     return pos, vel, rng
 
 
-def seawatch_tracker(pos, vel, rng):
-    tr = Tracker(TrackerConfig(sensors={"lidar": SensorModelConfig(position_sigma_m=1.0)}))
+def seawatch_tracker(pos, vel, rng, extent_radius_m=0.0):
+    model = SensorModelConfig(position_sigma_m=1.0, extent_radius_m=extent_radius_m)
+    tr = Tracker(TrackerConfig(sensors={"lidar": model}))
     for k in range(5):
         tr.update(Scan(k * S, "lidar", pos + vel * k + rng.normal(0, 1, pos.shape)))
     assert len(tr.confirmed_tracks()) >= 0.95 * N
     return tr
 
 
-def bench_seawatch(repeats=20):
+def bench_seawatch(repeats=20, extent_radius_m=0.0):
     pos, vel, rng = scene()
     times = []
     for r in range(repeats):
-        tr = seawatch_tracker(pos, vel, np.random.default_rng(r))
+        tr = seawatch_tracker(pos, vel, np.random.default_rng(r), extent_radius_m)
         scan = Scan(5 * S, "lidar", pos + vel * 5 + rng.normal(0, 1, pos.shape))
         t0 = time.perf_counter()
         tr.update(scan)
@@ -86,6 +87,9 @@ def bench_stonesoup(repeats=5):
 if __name__ == "__main__":
     ours = bench_seawatch()
     print(f"seawatch: one update, {N} tracks x {N} detections: {ours * 1e3:.2f} ms (median)")
+    extent = bench_seawatch(extent_radius_m=30.0)
+    print(f"seawatch with extent_radius_m=30 (Autoferry lidar): {extent * 1e3:.2f} ms "
+          f"(ratio to the default {extent / ours:.2f})")
     try:
         theirs = bench_stonesoup()
     except ImportError as exc:

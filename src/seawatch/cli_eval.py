@@ -30,6 +30,11 @@ def tracking(
     each_sensor: bool = typer.Option(True, help="also score every sensor alone"),
     as_json: bool = typer.Option(False, "--json", help="print JSON instead of a table"),
     save_tracks: Path | None = typer.Option(None, help="write every scored estimate (JSON lines)"),
+    fusion_override: str | None = typer.Option(
+        None,
+        help="JSON object of FusionConfig fields that replace the Autoferry phase-two settings "
+        "(a sensitivity sweep), e.g. '{\"prior_existence_probability\": 0.4}'",
+    ),
 ) -> None:
     """GOSPA/OSPA, breaks, switches, false tracks, RMSE and coverage per scenario."""
     if bag is not None:
@@ -43,6 +48,25 @@ def tracking(
         raise typer.Exit(2)
     from seawatch.eval.tracking import detection_precision_recall, evaluate_autoferry
 
+    fusion_config = None
+    if fusion_override:
+        from seawatch.config import ConfigError
+        from seawatch.datasets.autoferry import autoferry_fusion_config
+        from seawatch.tracking.config import fusion_config_from_dict
+
+        try:
+            update = json.loads(fusion_override)
+            if not isinstance(update, dict):
+                raise ValueError("expected a JSON object")
+            fusion_config = fusion_config_from_dict(
+                {**autoferry_fusion_config().model_dump(), **update}, "--fusion-override"
+            )
+        except ConfigError as exc:
+            typer.echo(f"eval tracking: {exc}", err=True)
+            raise typer.Exit(2) from None
+        except ValueError as exc:
+            typer.echo(f"eval tracking: --fusion-override: {exc}", err=True)
+            raise typer.Exit(2) from None
     chosen = [s.strip() for s in sensors.split(",") if s.strip()]
     unknown = set(chosen) - set(ALL_SENSORS)
     if unknown:
@@ -70,7 +94,7 @@ def tracking(
 
     start = time.perf_counter()
     results = evaluate_autoferry(
-        autoferry, sets, modes.split(","), on_estimate=on_estimate if handle else None
+        autoferry, sets, modes.split(","), fusion_config, on_estimate=on_estimate if handle else None
     )
     if handle:
         handle.close()

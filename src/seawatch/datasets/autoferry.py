@@ -160,7 +160,11 @@ def autoferry_tracker_config(sensors: list[str]) -> TrackerConfig:
     """Tracker settings for the milliAmpere sensors (noise from the data's residuals)."""
     models = {
         "lidar": SensorModelConfig(
-            measurement="position", position_sigma_m=3.0, cluster_radius_m=12.0, max_range_m=150.0
+            measurement="position",
+            position_sigma_m=3.0,
+            cluster_radius_m=12.0,
+            extent_radius_m=30.0,  # R/V Gunnerus is 31 m long: two lidar returns 18-29 m apart
+            max_range_m=150.0,
         ),
         "radar": SensorModelConfig(
             measurement="position", position_sigma_m=6.0, cluster_radius_m=15.0, max_range_m=250.0
@@ -180,11 +184,33 @@ def autoferry_tracker_config(sensors: list[str]) -> TrackerConfig:
 
 
 def autoferry_fusion_config() -> FusionConfig:
-    """Phase-two settings for the milliAmpere data (chosen once for all scenarios, see
-    docs/tracking.md): an obstacle is reported once two sensors have supported it (radar has
-    detection precision 0.30-0.64 on this data, land returns; a camera track binding to a
-    ranging sensor's obstacle is the cheapest confirmation); camera tracks confirm and label
-    but do not move the fused position, and obstacles live only while lidar or radar supports
-    them. Merging of nearby obstacles stays off (it merges the side-by-side targets of
-    scenario 4)."""
-    return FusionConfig(min_sources=2, merge_distance_m=0.0)
+    """Phase-two settings for the milliAmpere data, one setting for all scenarios (see
+    docs/tracking.md for how they were chosen and a sweep of the key parameter).
+
+    * Confirmation by accumulated evidence (``confirmation="evidence"``): a fused obstacle is
+      reported once the sequential likelihood-ratio test on the hit/miss sequences of all its
+      sensor tracks, over time, reaches existence probability 0.5 (the GOSPA break-even),
+      from a prior of 0.35. Per-sensor hit probabilities were estimated WITHOUT ground truth
+      from the phase-one tracks of all four scenarios
+      (:func:`seawatch.eval.tracking.track_hit_rates`): tracks that lived > 30 s (taken as
+      targets) and < 15 s (taken as clutter) were hit in 94.5 % / 43 % of their lidar scans and
+      94.6 % / 50 % of their radar scans (rounded to 0.95 / 0.45 and 0.95 / 0.50); camera
+      tracks are hit in >= 88 % of their scans either way (dense bearing clutter), so camera
+      hits are weak evidence (0.95 / 0.90, set by hand).
+      A well-established radar-only track is therefore reported, a short-lived one is not.
+    * A sensor track supports its obstacle while it has at most one consecutive missed scan
+      of its own sensor (``max_track_misses=1``; the radar turns every 1.68 s, so the former
+      3 s age limit cut radar obstacles at their first miss and restarted them).
+    * Camera tracks confirm and label but do not move the fused position; obstacles live
+      only while a lidar or radar track supports them; merging stays off (it merges the
+      side-by-side targets of scenario 4).
+    """
+    return FusionConfig(
+        merge_distance_m=0.0,
+        max_track_misses=1,
+        confirmation="evidence",
+        detection_probability={"lidar": 0.95, "radar": 0.95, "eo": 0.95, "ir": 0.95},
+        clutter_hit_probability={"lidar": 0.45, "radar": 0.50, "eo": 0.90, "ir": 0.90},
+        prior_existence_probability=0.35,
+        report_probability=0.5,
+    )

@@ -29,6 +29,7 @@ from seawatch.tracking.tracker import Tracker
 
 __all__ = [
     "detection_precision_recall",
+    "track_hit_rates",
     "evaluate_autoferry",
     "run_scenario",
     "truth_table",
@@ -162,6 +163,37 @@ def detection_precision_recall(scenario: AutoferryScenario) -> dict:
             "recall": hit / present if present else float("nan"),
         }
     return res
+
+
+def track_hit_rates(
+    scenarios: list[AutoferryScenario], sensor: str, long_s: float = 30.0, short_s: float = 15.0
+) -> dict:
+    """Hit rates of one sensor's phase-one tracks, split by lifetime -- without ground truth.
+
+    Runs the sensor's tracker on every scenario; of the tracks that were ever confirmed, those
+    that lived longer than ``long_s`` are taken as targets, those that died within ``short_s``
+    as clutter. Returns ``{"long": (hit rate, scans), "short": (hit rate, scans)}``, the
+    estimates of the detection probability and the clutter hit probability that
+    :class:`~seawatch.tracking.config.FusionConfig` uses for ``confirmation="evidence"``.
+    """
+    sums = {"long": [0, 0], "short": [0, 0]}
+    for scenario in scenarios:
+        tracker = Tracker(autoferry_tracker_config([sensor]), name=sensor)
+        seen: dict[int, list] = {}  # id -> [first ns, last ns, hits, updates, confirmed]
+        for scan in scenario.scans:
+            if scan.sensor != sensor:
+                continue
+            tracker.update(scan)
+            for t in tracker.tracks:
+                rec = seen.setdefault(t.track_id, [scan.stamp_ns, scan.stamp_ns, 0, 0, False])
+                rec[1:] = [scan.stamp_ns, t.hits, t.updates, rec[4] or t.status == "confirmed"]
+        for first, last, hits, updates, confirmed in seen.values():
+            life = (last - first) * 1e-9
+            key = "long" if life > long_s else "short" if life < short_s else None
+            if confirmed and key:
+                sums[key][0] += hits
+                sums[key][1] += updates
+    return {k: (h / n if n else float("nan"), n) for k, (h, n) in sums.items()}
 
 
 def evaluate_autoferry(

@@ -60,6 +60,12 @@ class SensorModelConfig(_Model):
         description="position detections of one scan closer than this are merged (extended "
         "targets such as a 31 m vessel); 0 disables",
     )
+    extent_radius_m: NonNegativeFloat = Field(
+        0.0,
+        description="an unassigned position detection closer than this to a confirmed track "
+        "that was hit in the same scan is taken as another return of that (large) target and "
+        "starts no track -- about the length of the largest target; 0 disables",
+    )
     can_initiate: bool = Field(True, description="unassigned detections start tentative tracks")
     initial_range_m: PositiveFloat = Field(
         100.0, description="range prior of a track started from a bearing-only detection"
@@ -147,6 +153,68 @@ class FusionConfig(_Model):
     merge_speed_mps: PositiveFloat = Field(
         2.0, description="largest velocity difference of two obstacles that may be merged"
     )
+    max_track_misses: int | None = Field(
+        None,
+        ge=0,
+        description="when set, a sensor track stays bound while it has at most this many "
+        "consecutive missed scans of its own sensor (whatever the sensor's scan period) and "
+        "the sensor itself is not silent (a scan within max_track_age_s); None: a track is "
+        "live only while its last update is younger than max_track_age_s",
+    )
+    confirmation: Literal["sources", "evidence"] = Field(
+        "sources",
+        description="when an obstacle is reported: 'sources' -- once min_sources sensors have "
+        "supported it (or a trusted sensor does); 'evidence' -- once its existence probability, "
+        "accumulated over time from the hit/miss sequence of every sensor track bound to it "
+        "(a sequential likelihood-ratio test, see TrackFusion), reaches report_probability",
+    )
+    detection_probability: dict[str, Annotated[float, Field(gt=0, lt=1)]] = Field(
+        default_factory=dict,
+        description="per sensor: probability that a real target in view gives a hit in a scan "
+        "(missing sensors: default_detection_probability)",
+    )
+    clutter_hit_probability: dict[str, Annotated[float, Field(gt=0, lt=1)]] = Field(
+        default_factory=dict,
+        description="per sensor: probability that a track started on clutter gets a hit in a "
+        "scan (missing sensors: default_clutter_hit_probability)",
+    )
+    default_detection_probability: float = Field(0.9, gt=0, lt=1)
+    default_clutter_hit_probability: float = Field(0.5, gt=0, lt=1)
+    prior_existence_probability: float = Field(
+        0.5, gt=0, lt=1, description="existence probability of an obstacle before any evidence"
+    )
+    report_probability: float = Field(
+        0.5,
+        gt=0,
+        lt=1,
+        description="report an obstacle once its existence probability reaches this; 0.5 is "
+        "the GOSPA (alpha = 2) break-even: a false report costs as much as a missed target",
+    )
+    max_evidence: PositiveFloat = Field(
+        8.0,
+        description="upper bound of the accumulated log-likelihood ratio (natural log), so "
+        "that an old obstacle still reacts to a run of misses; the lower bound is the prior's "
+        "log odds (Page's CUSUM)",
+    )
+
+    def sensor_probabilities(self, sensor: str) -> tuple[float, float]:
+        """``(detection probability, clutter hit probability)`` of one sensor."""
+        return (
+            self.detection_probability.get(sensor, self.default_detection_probability),
+            self.clutter_hit_probability.get(sensor, self.default_clutter_hit_probability),
+        )
+
+    @model_validator(mode="after")
+    def _probabilities(self):
+        for sensor in {None} | set(self.detection_probability) | set(self.clutter_hit_probability):
+            pd, pc = self.sensor_probabilities(sensor)
+            if pd <= pc:
+                name = "default" if sensor is None else repr(sensor)
+                raise ValueError(
+                    f"sensor {name}: detection_probability ({pd}) must exceed "
+                    f"clutter_hit_probability ({pc}), else a hit is no evidence of a target"
+                )
+        return self
 
 
 def tracker_config_from_dict(data, source: str = "tracker") -> TrackerConfig:

@@ -23,6 +23,16 @@ Each fused obstacle holds at most one confirmed track per sensor. At every fusio
 
 Label: the label with the best probability seen over time; size: the largest of the sources;
 velocity: from the source with the most certain velocity (smallest covariance trace).
+
+Which obstacles are reported (``FusionConfig.confirmation``): ``"sources"`` -- once
+``min_sources`` sensors have supported it; ``"evidence"`` -- fused-track confirmation by
+evidence accumulated over time: a sequential likelihood-ratio test (Wald) on the hit/miss
+sequences of all sensor tracks the obstacle held, with per-sensor hit probabilities for a
+target and for clutter, floored at the prior (Page's CUSUM), reported at existence
+probability ``report_probability`` (0.5: the GOSPA break-even). A sensor track counts as
+live while its tracker keeps it and either its last update is younger than
+``max_track_age_s`` or, with ``max_track_misses`` set, it missed at most that many scans of
+its own sensor and the sensor is not silent.
 """
 
 from __future__ import annotations
@@ -82,6 +92,12 @@ class FusedObstacle:
     source_updates: dict = field(default_factory=dict)  # sensor -> last update ns fed
     history: list = field(default_factory=list)  # (stamp, x, P, x_prior, P_prior, F)
     sensors_ever: set = field(default_factory=set)
+    evidence: float = 0.0  # log-likelihood ratio target vs clutter (confirmation="evidence")
+    seen_updates: dict = field(default_factory=dict)  # (sensor, track id) -> updates counted
+
+    @property
+    def existence_probability(self) -> float:
+        return float(1.0 / (1.0 + np.exp(-self.evidence)))
 
     @property
     def label(self) -> tuple[str, float]:
@@ -105,6 +121,8 @@ class TrackFusion:
         self._ids = itertools.count(1)
         self.frame_id = frame_id
         self._gate = chi2_gate_threshold(self.config.gate_probability, 2)
+        p0 = self.config.prior_existence_probability
+        self._prior_llr = float(np.log(p0 / (1.0 - p0)))
 
     def _initiating(self, sensor: str) -> bool:
         if self.config.initiating_sensors is not None:
@@ -114,14 +132,9 @@ class TrackFusion:
     def update(self, stamp_ns: int, sensor_tracks: dict) -> list[FusedObstacle]:
         """``sensor_tracks``: sensor -> ``[(TrackState, x, P)]`` predicted to ``stamp_ns``
         (as :meth:`Tracker.predicted` returns). Returns the reported fused obstacles."""
-        max_age = int(self.config.max_track_age_s * 1e9)
         live: dict[str, dict[int, tuple]] = {}
         for sensor, items in sensor_tracks.items():
-            live[sensor] = {
-                t.track_id: (t, x, P)
-                for t, x, P in items
-                if t.last_update_ns and stamp_ns - max(t.last_update_ns.values()) <= max_age
-            }
+            live[sensor] = {t.track_id: (t, x, P) for t, x, P in items if self._live(t, stamp_ns)}
         # 1. keep live bindings, drop obstacles without sources
         bound: set[tuple[str, int]] = set()
         kept = []
@@ -163,13 +176,52 @@ class TrackFusion:
                 for a, tid in enumerate(free):
                     if a in taken:
                         continue
-                    ob = FusedObstacle(next(self._ids), {sensor: tid})
+                    ob = FusedObstacle(next(self._ids), {sensor: tid}, evidence=self._prior_llr)
                     bound.add((sensor, tid))
                     self._fuse(ob, stamp_ns, live)
                     self.obstacles.append(ob)
         if self.config.merge_distance_m > 0:
             self._merge(stamp_ns, live)
+        for ob in self.obstacles:
+            self._accumulate(ob, live)
         return self.reported()
+
+    def _live(self, t, stamp_ns: int) -> bool:
+        """Whether a sensor track may support an obstacle now (see ``max_track_misses``)."""
+        if not t.last_update_ns:
+            return False
+        max_age = self.config.max_track_age_s * 1e9
+        if self.config.max_track_misses is None:
+            return stamp_ns - max(t.last_update_ns.values()) <= max_age
+        # stamp_ns of a tracker's track is its sensor's latest scan: older means silent
+        return stamp_ns - t.stamp_ns <= max_age and t.misses <= self.config.max_track_misses
+
+    def _accumulate(self, ob: FusedObstacle, live) -> None:
+        """Sequential likelihood-ratio test on the obstacle's existence (Wald's SPRT).
+
+        Every scan of sensor ``s`` that a bound track took part in is one Bernoulli trial:
+        a hit has likelihood ``pd_s`` if the obstacle is a target and ``pc_s`` if it is
+        clutter (the probability that a track started on clutter keeps finding a detection
+        in its gate), a miss ``1 - pd_s`` and ``1 - pc_s``. The log-likelihood ratios add
+        over the sensors and over time, also over successive tracks of one sensor (a track
+        that was lost and re-started keeps the evidence its obstacle had gathered). Sensor
+        trackers' hit/miss histories include the tentative phase (M-of-N confirmation).
+        """
+        bound = self.config.max_evidence
+        for s, tid in ob.sources.items():
+            t = live[s][tid][0]
+            new = t.updates - ob.seen_updates.get((s, tid), 0)
+            if new <= 0:
+                continue
+            ob.seen_updates[(s, tid)] = t.updates
+            history = list(t.history)[-new:] if t.history else []
+            hits = int(sum(history))
+            misses = len(history) - hits
+            pd, pc = self.config.sensor_probabilities(s)
+            llr = hits * np.log(pd / pc) + misses * np.log((1.0 - pd) / (1.0 - pc))
+            # Page's CUSUM: never below the prior, so that misses of an old (e.g. clutter)
+            # track do not have to be paid back by a new track that binds to the obstacle
+            ob.evidence = float(np.clip(ob.evidence + llr, self._prior_llr, bound))
 
     @property
     def _ranging_required(self) -> bool:
@@ -200,6 +252,11 @@ class TrackFusion:
                 keep, drop = (a, b) if a.obstacle_id < b.obstacle_id else (b, a)
                 keep.sources.update(drop.sources)
                 keep.sensors_ever |= drop.sensors_ever
+                keep.seen_updates.update(drop.seen_updates)
+                keep.evidence = float(
+                    np.clip(keep.evidence + drop.evidence - self._prior_llr,
+                            self._prior_llr, cfg.max_evidence)
+                )
                 for label, p in drop.label_best.items():
                     keep.label_best[label] = max(keep.label_best.get(label, 0.0), p)
                 self.obstacles = [o for o in obs if o is not drop]
@@ -208,6 +265,10 @@ class TrackFusion:
                 break
 
     def reported(self) -> list[FusedObstacle]:
+        if self.config.confirmation == "evidence":
+            p = self.config.report_probability
+            threshold = np.log(p / (1.0 - p))
+            return [ob for ob in self.obstacles if ob.evidence >= threshold]
         trusted = set(self.config.trusted_sensors)
         return [
             ob

@@ -15,6 +15,11 @@ Robustness: a scan older than the last one processed is dropped and counted
 measurement is dropped and a non-finite or non-positive-definite covariance replaced by the
 sensor's default noise (both counted); an empty scan counts as a miss for every track the
 sensor has seen; a silent sensor's tracks are deleted after ``delete_after_s``.
+
+Extended targets: a scan's position detections closer than ``cluster_radius_m`` are merged,
+detections inside a confirmed track's gate start no new track, and (``extent_radius_m``)
+neither do unassigned detections within that distance of a confirmed track hit in the same
+scan -- other returns of one large hull (a 31 m vessel gives lidar returns 18-29 m apart).
 """
 
 from __future__ import annotations
@@ -336,6 +341,13 @@ class Tracker:
                     (t.status == "confirmed" for t in tracks), dtype=bool, count=n
                 )
                 covered = (feasible & confirmed[:, None]).any(0)
+                if cfg.extent_radius_m > 0 and model.name == "position":
+                    # other returns of an extended target (a 31 m vessel) near its hit track
+                    host = confirmed & hit
+                    free = np.flatnonzero(~(assigned_dets | covered))
+                    if host.any() and len(free):
+                        gap = np.linalg.norm(z[None, free, :2] - X[host, None, :2], axis=2)
+                        covered[free] = (gap <= cfg.extent_radius_m).any(0)
             sensor = scan.sensor
             for i, t in enumerate(tracks):
                 t.x, t.P, t.stamp_ns = X[i], P[i], now

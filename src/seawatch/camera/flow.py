@@ -12,7 +12,13 @@ gives sparse, short-lived, non-rigidly moving flow):
    ``min_steadiness`` of the path length: glint jitters, objects glide) are clustered by region
    growing on proximity (``link_px``) and flow direction (``link_angle_deg``);
 4. clusters of at least ``min_features`` features become detections: the box of the features
-   at the last frame, centroid in ``attributes``.
+   at the last frame, centroid in ``attributes``;
+5. appearance check (``verify_sigma``): a cluster is kept only when its box holds a pixel whose
+   CIE Lab colour stands out from its row's robust water model (the classical detector's
+   :func:`~seawatch.camera.detect.classical.row_water_model`). Waves at sea state 2 and more
+   carry texture that survives a 1 s window and moves coherently with the wave's phase speed
+   (measured: ~1 false cluster per window in a glitter scene, sun ahead); it has no colour
+   contrast against the water, so the check removes it.
 
 :meth:`FlowObstacleDetector.update` takes one frame at a time and returns the detections of
 the window it completes (``[]`` in between).
@@ -26,7 +32,7 @@ import cv2
 import numpy as np
 
 from seawatch.camera.detect.base import BoxDetection, self_mask_image
-from seawatch.camera.image import as_gray, is_flat
+from seawatch.camera.image import as_rgb, is_flat
 from seawatch.geometry.horizon import HorizonLine
 
 __all__ = ["FlowObstacleDetector", "region_grow"]
@@ -79,12 +85,18 @@ class FlowObstacleDetector:
     min_features: features a cluster needs to be an obstacle.
     margin_px: corners are sought this far below the horizon.
     self_mask: ``CameraConfig.self_mask`` polygons.
+    min_net_px: net displacement (px over the window) a steady track needs.
+    verify_sigma: appearance check of a cluster at the window's last frame: its box (padded by
+        ``verify_pad_px``) must hold a pixel at least this many robust sigmas from its row's
+        water colour (:func:`~seawatch.camera.detect.classical.row_water_model`, CIE Lab);
+        persistent wave texture and glitter, which the water model spans, fail. ``None``: off.
     """
 
     def __init__(self, window: int = 15, max_corners: int = 600, quality_level: float = 0.01,
                  min_distance_px: float = 5.0, fb_max_px: float = 1.0, min_steadiness: float = 0.6,
                  link_px: float = 40.0, link_angle_deg: float = 30.0, min_features: int = 6,
-                 margin_px: float = 3.0, self_mask=None, min_net_px: float = 0.0) -> None:
+                 margin_px: float = 3.0, self_mask=None, min_net_px: float = 0.0,
+                 verify_sigma: float | None = 6.0, verify_pad_px: int = 4) -> None:
         if not 2 <= int(window) <= 100:
             raise ValueError(f"window: expected 2..100 frames, got {window}")
         self.window = int(window)
@@ -98,8 +110,15 @@ class FlowObstacleDetector:
         self.min_features = int(min_features)
         self.margin_px = float(margin_px)
         self.min_net_px = float(min_net_px)
+        self.verify_sigma = None if verify_sigma is None else float(verify_sigma)
+        self.verify_pad_px = int(verify_pad_px)
         self.self_mask = list(self_mask or [])
         self.reset()
+
+    @property
+    def at_window_start(self) -> bool:
+        """True when the next frame starts a new window (so the last :meth:`update` ended one)."""
+        return self._tracks is None
 
     def reset(self) -> None:
         self._prev = None
@@ -131,7 +150,8 @@ class FlowObstacleDetector:
 
     def update(self, image, horizon: HorizonLine | None = None) -> list[BoxDetection]:
         """Feed one frame; at the end of each window return its obstacle boxes."""
-        gray = as_gray(image)
+        rgb = as_rgb(image)
+        gray = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
         if is_flat(gray):
             self.reset()
             return []
@@ -162,8 +182,40 @@ class FlowObstacleDetector:
         if self._count < self.window:
             return []
         out = self._cluster()
+        if out and self.verify_sigma is not None:
+            out = self._verify(rgb, out, horizon)
         self._tracks = None  # the next frame starts a new window
         return out
+
+    def _verify(self, rgb: np.ndarray, boxes: list[BoxDetection], horizon: HorizonLine | None) -> list[BoxDetection]:
+        """Keep the clusters whose box holds a pixel that stands out from the water's colour."""
+        from seawatch.camera.detect.classical import row_water_model
+
+        h, w = rgb.shape[:2]
+        r = 4
+        hq, wq = h // r, w // r
+        lab = cv2.cvtColor(rgb.astype(np.float32) * np.float32(1 / 255.0), cv2.COLOR_RGB2Lab)
+        lab_q = cv2.resize(lab[:hq * r, :wq * r], (wq, hq), interpolation=cv2.INTER_AREA)
+        region = ~self_mask_image(self.self_mask, (h, w))[r // 2::r, r // 2::r][:hq, :wq]
+        if horizon is not None:
+            a, b, c = horizon.as_abc()
+            uu = r * np.arange(wq) + 0.5 * (r - 1)
+            vv = r * np.arange(hq) + 0.5 * (r - 1)
+            region &= (a * uu)[None, :] + (b * vv + c)[:, None] > self.margin_px
+        med, sig = row_water_model(lab_q, region)
+        kept = []
+        for det in boxes:
+            u0, v0, u1, v1 = det.box
+            p = self.verify_pad_px
+            r0, r1 = max(int(v0) - p, 0), min(int(math.ceil(v1)) + p + 1, h)
+            c0, c1 = max(int(u0) - p, 0), min(int(math.ceil(u1)) + p + 1, w)
+            rows = np.clip(np.arange(r0, r1) // r, 0, hq - 1)
+            d = ((lab[r0:r1, c0:c1] - med[rows][:, None, :]) / sig[rows][:, None, :])
+            peak = float(np.sqrt((d * d).sum(axis=2)).max()) if d.size else 0.0
+            if peak >= self.verify_sigma:
+                kept.append(BoxDetection(det.box, det.label, det.score, {**det.attributes, "contrast_sigma": peak}))
+        self.stats["verified"] = len(kept)
+        return kept
 
     def _cluster(self) -> list[BoxDetection]:
         pts, start, path = self._tracks, self._start, self._path

@@ -23,7 +23,9 @@ sec. III for the attitude-predicted horizon):
 4. **detection**: :class:`~seawatch.camera.detect.ClassicalDetector` (water search below the
    horizon, the camera's self mask excluded, metric vessel rule from the mount height), optionally
    on an image downscaled by ``detect_scale`` (boxes are mapped back to full resolution), then
-   the sea-sky filter of WAM-V eq. 32 (:func:`~seawatch.camera.detect.sea_sky_filter`);
+   the sea-sky filter of WAM-V eq. 32 (:func:`~seawatch.camera.detect.sea_sky_filter`, its margin
+   ``eq32_margin_px`` plus three sigma of the horizon line: the image method's error at the
+   estimate's confidence, at most a third of the IMU prior's band);
 5. **monocular range and bearing** (:class:`~seawatch.camera.ranging.MonocularRanger`, range from
    the pixel offset below the horizon) -> :class:`~seawatch.types.Detection` in a level,
    heading-aligned ``base_link`` frame (roll and pitch removed with the nav attitude).
@@ -70,6 +72,7 @@ class CameraChainOptions:
     min_horizon_confidence: float = 0.2
     reflection_removal: bool = False
     detect_scale: float = 1.0
+    eq32_margin_px: float = 2.0
     quality: QualityConfig = field(default_factory=QualityConfig)
 
     def __post_init__(self) -> None:
@@ -208,6 +211,11 @@ class CameraChain:
             return out
         line = filtered.line
         out.horizon = line
+        # 1-sigma error of the line for eq. 32's margin: the image method's error at this
+        # confidence, never worse than the attitude prior's band when there is one
+        sigma_px = self.detector.image_horizon_sigma_px / max(float(filtered.confidence), 1e-3)
+        if rot is not None:
+            sigma_px = min(sigma_px, float(prior.info["band_px"]) / 3.0)
 
         if self.options.reflection_removal:
             from seawatch.camera.reflection import remove_reflections
@@ -221,13 +229,14 @@ class CameraChain:
         if s < 1.0:
             small = cv2.resize(rgb, (max(2, round(w * s)), max(2, round(h * s))), interpolation=cv2.INTER_AREA)
             sx, sy = small.shape[1] / w, small.shape[0] / h
-            raw = self.detector.detect(small, scale_horizon(line, sx))
+            raw = self.detector.detect(small, scale_horizon(line, sx), horizon_sigma_px=sigma_px * sx)
             boxes = [BoxDetection(((b.box[0] + 0.5) / sx - 0.5, (b.box[1] + 0.5) / sy - 0.5,
                                    (b.box[2] + 0.5) / sx - 0.5, (b.box[3] + 0.5) / sy - 0.5),
                                   b.label, b.score, b.attributes) for b in raw]
         else:
-            boxes = self.detector.detect(rgb, line)
-        boxes = sea_sky_filter(boxes, line)
+            boxes = self.detector.detect(rgb, line, horizon_sigma_px=sigma_px)
+        # eq. 32 with a margin that grows with the horizon's uncertainty (margin + 3 sigma)
+        boxes = sea_sky_filter(boxes, line, self.options.eq32_margin_px + 3.0 * sigma_px)
         t3 = time.perf_counter()
         sec["detection"] = t3 - t2
         out.boxes = boxes

@@ -288,3 +288,105 @@ def test_not_a_bag_raises_bag_error(tmp_path):
     _write_foreign(foreign, [])
     with pytest.raises(BagError, match="holds no seawatch scenario"):
         scenario_from_bag(foreign)
+
+
+# -- cost controls: lazy decoding, sensor and truth filters ---------------------------------------
+
+
+def _key(m):
+    return (type(m).__name__, m.sensor, m.stamp_ns, getattr(m, "topic", ""), getattr(m, "name", None))
+
+
+def test_lazy_decoding_gives_the_same_pixels_as_eager(recording):
+    from seawatch.io.bag import UndecodedFrame
+
+    path, messages, _ = recording
+    eager = [m for m in messages if isinstance(m, CameraFrame)]
+    assert eager
+    lazy_reader = BagReader(path, decode_images=False)
+    lazy = list(lazy_reader)
+    undecoded = [m for m in lazy if isinstance(m, UndecodedFrame)]
+    assert not any(isinstance(m, CameraFrame) for m in lazy)
+    assert [(m.stamp_ns, m.sensor, m.frame_id) for m in undecoded] == [(m.stamp_ns, m.sensor, m.frame_id) for m in eager]
+    for u, e in zip(undecoded, eager, strict=True):
+        frame = u.decode()
+        assert u.kind == e.kind == frame.kind
+        assert frame.encoding == e.encoding
+        np.testing.assert_array_equal(frame.image, e.image)
+    # everything else is the same, in the same order
+    assert [_key(m) for m in lazy if not isinstance(m, UndecodedFrame)] == \
+        [_key(m) for m in messages if not isinstance(m, CameraFrame)]
+    assert lazy_reader.stats["corrupt"] == 0
+
+
+def test_decode_callable_is_asked_once_per_frame_in_order(recording):
+    from seawatch.io.bag import UndecodedFrame
+
+    path, messages, _ = recording
+    asked = []
+
+    def every_other(stamp_ns, sensor):
+        asked.append((stamp_ns, sensor))
+        return len(asked) % 2 == 1
+
+    got = [m for m in BagReader(path, decode_images=every_other) if isinstance(m, CameraFrame | UndecodedFrame)]
+    eager = [m for m in messages if isinstance(m, CameraFrame)]
+    assert asked == [(m.stamp_ns, m.sensor) for m in eager]
+    assert [isinstance(m, CameraFrame) for m in got] == [i % 2 == 0 for i in range(len(eager))]
+    with pytest.raises(TypeError, match="decode_images"):
+        BagReader(path, decode_images="yes")
+
+
+def test_lazy_reading_still_counts_frames_without_an_image_header(tmp_path):
+    from seawatch.io.bag import UndecodedFrame
+
+    image = np.full((8, 8, 3), 100, np.uint8)
+    good = rosmsgs.camera_frame_to_ros(CameraFrame(1000, "cam", "cam_optical", image))
+    garbage = rosmsgs.camera_frame_to_ros(CameraFrame(2000, "cam", "cam_optical", image))
+    garbage.data = np.frombuffer(b"not a jpeg at all", np.uint8).copy()
+    path = tmp_path / "lazy.mcap"
+    _write_foreign(path, [("/cam/image/compressed", "sensor_msgs/msg/CompressedImage", good, 1000),
+                          ("/cam/image/compressed", "sensor_msgs/msg/CompressedImage", garbage, 2000)])
+    reader = BagReader(path, decode_images=False)
+    with pytest.warns(BagWarning, match="image header"):
+        got = list(reader)
+    assert [type(m) for m in got] == [UndecodedFrame] and got[0].stamp_ns == 1000
+    assert reader.stats["corrupt"] == 1
+    np.testing.assert_array_equal(got[0].decode().image, next(iter(BagReader(path))).image)
+
+
+def test_sensor_filter_yields_exactly_the_other_sensors_messages(recording):
+    path, messages, _ = recording
+    data = [m for m in messages if not isinstance(m, Truth | TruthMask)]
+    sensors = sorted({m.sensor for m in data})
+    assert len(sensors) >= 3
+    imu = next(m.sensor for m in data if isinstance(m, ImuSample))
+    for left_out in sensors:
+        keep = set(sensors) - {left_out}
+        reader = BagReader(path, sensors=keep)
+        got = list(reader)
+        want = [m for m in messages if isinstance(m, Truth | TruthMask) or m.sensor != left_out]
+        assert [_key(m) for m in got] == [_key(m) for m in want], left_out
+        if left_out == imu:
+            # the IMU's attitude still goes into the GNSS fixes
+            navs = [m for m in got if isinstance(m, NavState)]
+            navs_all = [m for m in messages if isinstance(m, NavState)]
+            assert navs and [(n.roll, n.pitch, n.yaw) for n in navs] == [(n.roll, n.pitch, n.yaw) for n in navs_all]
+    assert list(BagReader(path, sensors=set(), truth=False)) == []
+    with pytest.raises(TypeError, match="sensors"):
+        BagReader(path, sensors="lidar")
+
+
+def test_truth_filter_parses_only_the_named_streams(recording):
+    path, messages, _ = recording
+    truths = [m for m in messages if isinstance(m, Truth | TruthMask)]
+    names = sorted({m.sensor for m in truths})
+    assert "world" in names and len(names) >= 3
+    wanted = {names[0], "world"}
+    got = [m for m in BagReader(path, truth=wanted) if isinstance(m, Truth | TruthMask)]
+    assert [_key(m) for m in got] == [_key(m) for m in truths if m.sensor in wanted]
+    assert not [m for m in BagReader(path, truth=()) if isinstance(m, Truth | TruthMask)]
+    data_all = [_key(m) for m in messages if not isinstance(m, Truth | TruthMask)]
+    assert [_key(m) for m in BagReader(path, truth=False)] == data_all
+    with pytest.raises(TypeError, match="truth"):
+        BagReader(path, truth="world")

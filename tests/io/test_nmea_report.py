@@ -111,3 +111,66 @@ def test_malformed_udp_peer_never_stops_the_output():
         assert tx.sent > sent_before  # the sender kept sending between refusals
     garbage.close()
     assert json.loads(first)["obstacles"][0]["id"] == 7
+
+
+def _per_obstacle_reference(ob, own, own_v, plane):
+    """The report fields of one obstacle by the scalar formulas (one PROJ call per obstacle)."""
+    import math
+
+    from seawatch.geometry.geodesy import yaw_enu_to_bearing
+
+    rel = ob.position - own
+    cpa, tcpa = cpa_tcpa(rel, ob.velocity - own_v)
+    lat, lon = ob.latitude_deg, ob.longitude_deg
+    if lat is None or lon is None:
+        lat, lon, _ = plane.enu_to_geodetic(*ob.position)
+    return {
+        "latitude_deg": float(lat), "longitude_deg": float(lon), "cpa_m": cpa, "tcpa_s": tcpa,
+        "range_m": float(np.hypot(rel[0], rel[1])),
+        "bearing_rad": float(yaw_enu_to_bearing(math.atan2(rel[1], rel[0]))),
+        "course_over_ground_rad": float(yaw_enu_to_bearing(math.atan2(ob.velocity[1], ob.velocity[0]))),
+        "speed_over_ground_mps": float(np.hypot(ob.velocity[0], ob.velocity[1])),
+        "position": [float(x) for x in ob.position],
+    }
+
+
+def test_vectorised_report_is_bit_identical_to_the_per_obstacle_formulas():
+    import dataclasses
+
+    rng = np.random.default_rng(3)
+    plane = LocalTangentPlane(63.4389029083, 10.39908278, 39.923)
+    own, own_v = np.array([12.5, -40.25, 0.5]), np.array([1.5, 2.0, 0.0])
+    base = _obstacle()
+    obstacles = []
+    for i in range(40):
+        velocity = rng.normal(0, 4, 3)
+        if i % 7 == 0:
+            velocity = own_v.copy()  # no relative motion: TCPA 0
+        if i % 11 == 0:
+            velocity = np.zeros(3)
+        obstacles.append(dataclasses.replace(base, obstacle_id=i, position=rng.normal(0, 800, 3), velocity=velocity))
+    # one with a geodetic position of its own: kept as given
+    obstacles.append(dataclasses.replace(base, obstacle_id=99, latitude_deg=63.5, longitude_deg=10.5))
+    rep = obstacle_report(obstacles, STAMP, "map", plane, own, own_v)
+    assert [o["id"] for o in rep["obstacles"]] == [ob.obstacle_id for ob in obstacles]
+    for ob, got in zip(obstacles, rep["obstacles"], strict=True):
+        want = _per_obstacle_reference(ob, own, own_v, plane)
+        assert {k: got[k] for k in want} == want  # exact equality, not isclose
+        assert all(type(got[k]) is float for k in want if k != "position")
+    assert rep["obstacles"][-1]["latitude_deg"] == 63.5
+    lat, lon, _ = plane.enu_to_geodetic(*own)
+    assert rep["ownship"] == {"latitude_deg": float(lat), "longitude_deg": float(lon), "position": own.tolist()}
+    # the JSON text is what the per-obstacle numbers give
+    assert json.loads(json.dumps(rep, allow_nan=False)) == rep
+
+
+def test_report_of_no_obstacles_and_without_a_plane():
+    plane = LocalTangentPlane(63.4389029083, 10.39908278, 39.923)
+    rep = obstacle_report([], STAMP, "map", plane, (1.0, 2.0, 0.0))
+    assert rep["obstacles"] == [] and rep["ownship"]["position"] == [1.0, 2.0, 0.0]
+    assert report_nmea(rep) == []
+    rep = obstacle_report([_obstacle()], STAMP)
+    ob = rep["obstacles"][0]
+    assert rep["ownship"] is None and ob["latitude_deg"] is None and ob["longitude_deg"] is None
+    assert ob["range_m"] == 100.0 and ob["tcpa_s"] == 50.0 and ob["cpa_m"] == 0.0
+    assert len(report_nmea(rep)) == 1  # TTM only: no lat/lon for a TLL

@@ -48,6 +48,16 @@ image_transport ``/compressed`` suffix), as ROS drivers do: ``/camera/front/imag
 -> ``/camera/front/camera_info``, ``/gnss/fix`` -> ``/gnss/vel``; when two sensors would
 share a sibling, ``<topic>/camera_info`` (``<topic>/vel``) is used instead.
 
+Cost controls (all outputs are the same as a full read's, only less is done):
+``truth`` takes a collection of sensor names (``"world"`` for ``/truth/world``) to parse only
+those truth streams; ``sensors`` yields only those sensors' messages, and the others are not
+deserialised (IMU samples still are, for the attitude merged into GNSS fixes); and
+``decode_images`` (``False`` or a callable ``(stamp_ns, sensor) -> bool``) leaves JPEG/PNG
+frames undecoded as :class:`UndecodedFrame` (``.decode()`` gives the :class:`CameraFrame` a
+full read gives). An undecoded frame's header is still checked (Pillow), so a frame without a
+readable image header is counted ``corrupt`` and skipped as in a full read; damage further into
+the compressed data shows only when the frame is decoded.
+
 Statistics (``reader.stats``, reset at each iteration): ``counts`` (messages read per topic),
 ``yielded`` (messages yielded per topic), ``corrupt`` (undecodable images, point clouds or
 messages, skipped), ``dropped_points`` (non-finite points removed), ``truncated`` (the file
@@ -65,7 +75,7 @@ import struct
 import warnings
 import zlib
 from collections import Counter
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Collection, Iterator
 from contextlib import closing
 from dataclasses import dataclass
 from pathlib import Path
@@ -93,6 +103,7 @@ __all__ = [
     "Truth",
     "TruthMask",
     "BagReader",
+    "UndecodedFrame",
     "read_bag",
     "scenario_from_bag",
     "config_from_bag",
@@ -243,6 +254,42 @@ class TruthMask:
     name: str | None
     mask: np.ndarray
     kind = "truth_mask"
+
+
+@dataclass(frozen=True, eq=False)
+class UndecodedFrame:
+    """A camera frame read but not decoded (``BagReader(decode_images=...)``).
+
+    ``decode()`` gives the :class:`CameraFrame` the reader would have yielded (same pixels);
+    it raises ``ValueError`` for data that does not decode.
+    """
+
+    stamp_ns: int
+    sensor: str
+    frame_id: str
+    msg: Any
+    msgtype: str
+    kind = "camera_frame"
+
+    def decode(self) -> CameraFrame:
+        image, encoding = rosmsgs.image_from_ros(self.msg, self.msgtype)
+        return CameraFrame(self.stamp_ns, self.sensor, self.frame_id, image, encoding)
+
+
+def _image_header_ok(msg, msgtype: str) -> bool:
+    """Whether a ``CompressedImage`` has a readable image header (Pillow reads only the header)."""
+    if not msgtype.endswith("CompressedImage"):
+        return True  # raw images: checked by their size when decoded
+    from PIL import Image, UnidentifiedImageError
+
+    data = bytes(memoryview(msg.data))
+    if not data:
+        return False
+    try:
+        with Image.open(io.BytesIO(data)) as image:
+            return image.size[0] > 0 and image.size[1] > 0
+    except (UnidentifiedImageError, OSError, ValueError, SyntaxError):
+        return False
 
 
 # -- MCAP parsing (truncation tolerant) --------------------------------------------------------
@@ -517,6 +564,9 @@ _CONVERTIBLE = {
     "tf2_msgs/msg/TFMessage": "tf",
 }
 
+#: conversions that yield (or keep) one sensor's data: what ``sensors=`` filters
+_SENSOR_KINDS = frozenset({"image", "camera_info", "cloud", "radar", "imu", "gnss", "ais"})
+
 #: a velocity or an IMU attitude older than this (ns) is not merged into a GNSS fix
 _MERGE_WINDOW_NS = 1_000_000_000
 
@@ -533,7 +583,13 @@ class BagReader:
 
     ``config``: a :class:`SeawatchConfig` or a preset name/path; default: the one embedded in a
     seawatch bag. ``topic_map``: topic -> sensor name, overriding the config. ``truth``: also
-    yield ground truth (:class:`Truth`, :class:`TruthMask`).
+    yield ground truth (:class:`Truth`, :class:`TruthMask`): ``True`` all, ``False`` none, or a
+    collection of sensor names (``"world"`` for ``/truth/world``) whose truth to yield; the
+    other truth messages are not parsed. ``sensors``: yield only the messages of these sensors
+    (``None``: all); the others are not deserialised, except IMU samples, whose attitude still
+    goes into the GNSS ``NavState``. ``decode_images``: ``True`` decodes every frame; ``False``
+    yields each as an :class:`UndecodedFrame`; a callable ``(stamp_ns, sensor) -> bool`` is
+    asked once per frame (in yield order, after its header check) and decides.
 
     After (or during) an iteration: ``stats``, ``config``, ``scenario`` (seawatch bags),
     ``camera_info`` (sensor -> intrinsics dict), ``static_transforms`` (child frame ->
@@ -542,7 +598,9 @@ class BagReader:
     """
 
     def __init__(self, path, config: SeawatchConfig | str | Path | None = None,
-                 topic_map: dict[str, str] | None = None, *, truth: bool = True):
+                 topic_map: dict[str, str] | None = None, *, truth: bool | Collection[str] = True,
+                 sensors: Collection[str] | None = None,
+                 decode_images: bool | Callable[[int, str], bool] = True):
         self.path = Path(path)
         if not self.path.exists():
             raise FileNotFoundError(f"{self.path}: no such bag")
@@ -550,7 +608,19 @@ class BagReader:
             config = load_config(config)
         self._given_config = config
         self.topic_map = dict(topic_map or {})
-        self.truth = truth
+        if isinstance(truth, bool):
+            self.truth: bool | frozenset[str] = truth
+        elif isinstance(truth, str) or not isinstance(truth, Collection):
+            raise TypeError(f"truth: expected a bool or a collection of sensor names, got {truth!r}")
+        else:
+            self.truth = frozenset(truth)
+        if isinstance(sensors, str) or not (sensors is None or isinstance(sensors, Collection)):
+            raise TypeError(f"sensors: expected a collection of sensor names or None, got {sensors!r}")
+        self.sensors = None if sensors is None else frozenset(sensors)
+        if not (isinstance(decode_images, bool) or callable(decode_images)):
+            raise TypeError(f"decode_images: expected a bool or a callable (stamp_ns, sensor) -> bool, "
+                            f"got {decode_images!r}")
+        self.decode_images = decode_images
         self._reset()
 
     # -- public ----------------------------------------------------------------------------
@@ -613,7 +683,10 @@ class BagReader:
         self._typestores: dict[int, Any] = {}
         self._schema_ok: dict[tuple[int, int], bool] = {}
         self._velocity: dict[str, Any] = {}  # gnss sensor ("" = any) -> latest TwistStamped
-        self._attitude: tuple[int, tuple[float, float, float], np.ndarray | None] | None = None
+        self._imu_latest: ImuSample | None = None  # for the attitude of the next GNSS fix
+        self._attitude: tuple[ImuSample, tuple[float, float, float], np.ndarray | None] | None = None
+        self._mount_inv: dict[str, Any] = {}  # IMU sensor -> inverse mount rotation (None: no mount)
+        self._cov_ok: tuple[bytes, bool] | None = None  # last orientation covariance checked
 
     # -- sources ---------------------------------------------------------------------------
     def _events(self) -> Iterator[tuple]:
@@ -709,6 +782,18 @@ class BagReader:
         return self._routes[topic]
 
     def _new_route(self, topic: str, msgtype: str) -> _Route | None:
+        route = self._base_route(topic, msgtype)
+        if route is None:
+            return None
+        if route.convert in ("truth", "mask"):
+            if self.truth is False or (self.truth is not True and route.sensor not in self.truth):
+                return _Route("ignore", route.sensor)
+        elif self.sensors is not None and route.convert in _SENSOR_KINDS and route.sensor not in self.sensors:
+            # an IMU's attitude still goes into the GNSS fixes: converted, not yielded
+            return _Route("imu_attitude", route.sensor) if route.convert == "imu" else _Route("ignore", route.sensor)
+        return route
+
+    def _base_route(self, topic: str, msgtype: str) -> _Route | None:
         if topic == SCENARIO_TOPIC and msgtype == _STRING:
             return _Route("scenario", "")
         if topic.startswith(TRUTH_PREFIX):
@@ -737,9 +822,16 @@ class BagReader:
         kind = route.convert
         try:
             if kind == "image":
+                stamp, frame_id = rosmsgs.stamp_from_ros(msg.header.stamp), msg.header.frame_id or route.sensor
+                decode = self.decode_images
+                if decode is not True:
+                    if not _image_header_ok(msg, msgtype):
+                        raise ValueError(f"unreadable {getattr(msg, 'format', '')!r} image header")
+                    if decode is False or not decode(stamp, route.sensor):
+                        yield UndecodedFrame(stamp, route.sensor, frame_id, msg, msgtype)
+                        return
                 image, encoding = rosmsgs.image_from_ros(msg, msgtype)
-                yield CameraFrame(rosmsgs.stamp_from_ros(msg.header.stamp), route.sensor,
-                                  msg.header.frame_id or route.sensor, image, encoding)
+                yield CameraFrame(stamp, route.sensor, frame_id, image, encoding)
             elif kind == "cloud":
                 yield self._cloud(route, msg)
             elif kind == "radar":
@@ -748,6 +840,8 @@ class BagReader:
                 sample = rosmsgs.imu_from_ros(msg, route.sensor)
                 self._remember_attitude(sample)
                 yield sample
+            elif kind == "imu_attitude":
+                self._remember_attitude(rosmsgs.imu_from_ros(msg, route.sensor))
             elif kind == "gnss":
                 yield self._navstate(route, msg)
             elif kind == "gnss_vel":
@@ -793,27 +887,51 @@ class BagReader:
         if twist is not None and abs(rosmsgs.stamp_from_ros(twist.header.stamp) - stamp) > _MERGE_WINDOW_NS:
             twist = None
         rpy = att_cov = None
-        if self._attitude is not None and abs(self._attitude[0] - stamp) <= _MERGE_WINDOW_NS:
-            _, rpy, att_cov = self._attitude
+        if self._imu_latest is not None and abs(self._imu_latest.stamp_ns - stamp) <= _MERGE_WINDOW_NS:
+            rpy, att_cov = self._attitude_of(self._imu_latest)
         return rosmsgs.navstate_from_ros(fix, route.sensor, twist, rpy, att_cov)
 
     def _remember_attitude(self, sample: ImuSample) -> None:
-        """Keep the vessel attitude of the latest IMU sample (its mount removed) for GNSS fixes."""
-        world_from_imu = RigidTransform.from_quaternion_xyzw(sample.orientation_xyzw)
-        world_from_base = world_from_imu
-        if self.config is not None:
-            try:
-                mount = self.config.sensor(sample.sensor).mount
-                world_from_base = world_from_imu @ RigidTransform.from_euler_rpy(*mount.rpy).inverse()
-            except KeyError:
-                pass
+        """Keep the latest IMU sample; its attitude is worked out only when a GNSS fix needs it."""
+        self._imu_latest = sample
+
+    def _attitude_of(self, sample: ImuSample) -> tuple[tuple[float, float, float], np.ndarray | None]:
+        """Vessel ``(roll, pitch, yaw)`` of an IMU sample (its mount removed) and its covariance
+        (``None`` when the sample has no valid one).
+
+        The same SciPy operations as ``(RigidTransform(q) @ mount.inverse()).rpy()`` (so the
+        same bits), with the inverse mount rotation cached per sensor, the covariance checked
+        again only when it changes, and the result kept for the next fix of the same sample.
+        """
+        if self._attitude is not None and self._attitude[0] is sample:
+            return self._attitude[1], self._attitude[2]
+        from scipy.spatial.transform import Rotation
+
+        name = sample.sensor
+        if name not in self._mount_inv:
+            inv = None
+            if self.config is not None:
+                try:
+                    inv = RigidTransform.from_euler_rpy(*self.config.sensor(name).mount.rpy).rotation.inv()
+                except KeyError:
+                    pass
+            self._mount_inv[name] = inv
+        inv = self._mount_inv[name]
+        q = np.asarray(sample.orientation_xyzw, np.float64)
+        rotation = Rotation.from_quat(q / float(np.linalg.norm(q)))  # unit (or identity) by ImuSample
+        if inv is not None:
+            rotation = rotation * inv
+        yaw, pitch, roll = rotation.as_euler("ZYX")
         cov = np.asarray(sample.orientation_covariance, np.float64)
-        att_cov = None
-        # ROS: covariance[0] = -1 marks an orientation without estimate
-        if cov[0, 0] >= 0 and np.all(np.isfinite(cov)) and np.allclose(cov, cov.T):
-            if np.all(np.linalg.eigvalsh(cov) >= -1e-12):
-                att_cov = cov
-        self._attitude = (sample.stamp_ns, world_from_base.rpy(), att_cov)
+        key = cov.tobytes()
+        if self._cov_ok is None or self._cov_ok[0] != key:
+            ok = False
+            # ROS: covariance[0] = -1 marks an orientation without estimate
+            if cov[0, 0] >= 0 and np.all(np.isfinite(cov)) and np.allclose(cov, cov.T):
+                ok = bool(np.all(np.linalg.eigvalsh(cov) >= -1e-12))
+            self._cov_ok = (key, ok)
+        self._attitude = (sample, (float(roll), float(pitch), float(yaw)), cov if self._cov_ok[1] else None)
+        return self._attitude[1], self._attitude[2]
 
     def _static_tf(self, msg) -> None:
         for tf in msg.transforms:
@@ -845,6 +963,7 @@ class BagReader:
                 return
             self._layout = BagLayout(self.config, self.topic_map)
             self._routes.clear()
+            self._mount_inv.clear()
 
     # -- bookkeeping -----------------------------------------------------------------------
     def _warn(self, text: str) -> None:
@@ -857,9 +976,11 @@ class BagReader:
 
 
 def read_bag(path, config: SeawatchConfig | str | Path | None = None,
-             topic_map: dict[str, str] | None = None, *, truth: bool = True) -> Iterator[Any]:
+             topic_map: dict[str, str] | None = None, *, truth: bool | Collection[str] = True,
+             sensors: Collection[str] | None = None,
+             decode_images: bool | Callable[[int, str], bool] = True) -> Iterator[Any]:
     """Iterate the messages of a bag (see :class:`BagReader`)."""
-    yield from BagReader(path, config, topic_map, truth=truth)
+    yield from BagReader(path, config, topic_map, truth=truth, sensors=sensors, decode_images=decode_images)
 
 
 def scenario_from_bag(path) -> Scenario:

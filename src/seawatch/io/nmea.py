@@ -10,6 +10,7 @@ everything is SI and radians; :func:`ttm_sentence` converts.
 from __future__ import annotations
 
 import datetime as _dt
+import functools
 import math
 
 import pynmea2
@@ -28,6 +29,7 @@ def nmea_checksum(body: str) -> str:
     return f"{value:02X}"
 
 
+@functools.lru_cache(maxsize=64)  # every sentence of one report has the report's stamp
 def utc_hhmmss(stamp_ns: int) -> str:
     t = _dt.datetime.fromtimestamp(stamp_ns * 1e-9, tz=_dt.UTC)
     return t.strftime("%H%M%S.") + f"{t.microsecond // 10000:02d}"

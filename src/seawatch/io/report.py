@@ -62,6 +62,26 @@ def _finite_list(a):
     return [float(x) if math.isfinite(float(x)) else None for x in np.ravel(a)]
 
 
+def _finite_rows(rows: np.ndarray) -> list[list[float | None]]:
+    """Each row of a float array as a list, non-finite values as ``None`` (as :func:`_finite_list`)."""
+    out = rows.tolist()
+    if not np.isfinite(rows).all():
+        out = [[x if math.isfinite(x) else None for x in row] for row in out]
+    return out
+
+
+def _cpa_tcpa_rows(rel_position: np.ndarray, rel_velocity: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`cpa_tcpa` of each row (N x >= 2 arrays), with the same floating-point operations."""
+    p, v = rel_position[:, :2], rel_velocity[:, :2]
+    vv = v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1]
+    moving = ~(vv < 1e-12)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = -(p[:, 0] * v[:, 0] + p[:, 1] * v[:, 1]) / np.where(moving, vv, 1.0)
+    t = np.where(moving & (t > 0.0), t, 0.0)  # max(0, t) as the scalar version: -0.0 and NaN -> 0.0
+    closest = p + v * t[:, None]
+    return np.sqrt(closest[:, 0] * closest[:, 0] + closest[:, 1] * closest[:, 1]), t
+
+
 def obstacle_report(
     obstacles: Sequence[Obstacle],
     stamp_ns: int,
@@ -70,50 +90,67 @@ def obstacle_report(
     ownship_position=(0.0, 0.0, 0.0),
     ownship_velocity=(0.0, 0.0, 0.0),
 ) -> dict:
-    """The report dict (schema above); ``plane`` converts ENU positions to lat/lon."""
+    """The report dict (schema above); ``plane`` converts ENU positions to lat/lon.
+
+    Vectorised over the obstacles (one PROJ call for all positions, NumPy for CPA, bearings
+    and speeds) with the same floating-point operations as the per-obstacle formulas, so the
+    numbers are bit-identical to :func:`cpa_tcpa` and ``plane.enu_to_geodetic`` per obstacle.
+    """
     own = np.asarray(ownship_position, dtype=np.float64)
     own_v = np.asarray(ownship_velocity, dtype=np.float64)
+    obstacles = list(obstacles)
+    n = len(obstacles)
+    pos = np.array([ob.position for ob in obstacles], np.float64).reshape(n, 3)
+    vel = np.array([ob.velocity for ob in obstacles], np.float64).reshape(n, 3)
+    rel = pos - own
+    cpa, tcpa = _cpa_tcpa_rows(rel, vel - own_v)
+    lats: list = [ob.latitude_deg for ob in obstacles]
+    lons: list = [ob.longitude_deg for ob in obstacles]
+    need = [i for i in range(n) if lats[i] is None or lons[i] is None] if plane is not None else []
+    ownship = None
+    if plane is not None:
+        # the ownship and every obstacle without a geodetic position in one PROJ call
+        enu = np.vstack([own[None, :3], pos[need]])
+        lat_all, lon_all, _ = plane.enu_to_geodetic(enu[:, 0], enu[:, 1], enu[:, 2])
+        lat_all, lon_all = np.atleast_1d(lat_all).tolist(), np.atleast_1d(lon_all).tolist()
+        for k, i in enumerate(need, start=1):
+            lats[i], lons[i] = lat_all[k], lon_all[k]
+        ownship = {"latitude_deg": lat_all[0], "longitude_deg": lon_all[0], "position": own.tolist()}
+    speed = np.hypot(vel[:, 0], vel[:, 1]).tolist()
+    rng = np.hypot(rel[:, 0], rel[:, 1]).tolist()
+    course = np.atleast_1d(yaw_enu_to_bearing(
+        np.array([math.atan2(v[1], v[0]) for v in vel.tolist()], np.float64))).tolist()
+    bearing = np.atleast_1d(yaw_enu_to_bearing(
+        np.array([math.atan2(r[1], r[0]) for r in rel.tolist()], np.float64))).tolist()
+    positions, velocities = _finite_rows(pos), _finite_rows(vel)
+    cpa_l, tcpa_l = cpa.tolist(), tcpa.tolist()
     items = []
-    for ob in obstacles:
-        rel = ob.position - own
-        cpa, tcpa = cpa_tcpa(rel, ob.velocity - own_v)
-        lat = ob.latitude_deg
-        lon = ob.longitude_deg
-        if plane is not None and (lat is None or lon is None):
-            lat, lon, _ = plane.enu_to_geodetic(*ob.position)
-            lat, lon = float(lat), float(lon)
-        speed = float(np.hypot(ob.velocity[0], ob.velocity[1]))
+    for i, ob in enumerate(obstacles):
         items.append(
             {
                 "id": ob.obstacle_id,
                 "stamp_ns": ob.stamp_ns,
                 "label": ob.label,
                 "label_probability": ob.label_probability,
-                "position": _finite_list(ob.position),
+                "position": positions[i],
                 "position_covariance": np.asarray(ob.position_covariance).tolist(),
                 "orientation_rad": ob.orientation,
                 "size_m": _finite_list(ob.size),
-                "velocity": _finite_list(ob.velocity),
+                "velocity": velocities[i],
                 "velocity_covariance": np.asarray(ob.velocity_covariance).tolist(),
                 "hull_2d": [] if ob.hull_2d is None else np.asarray(ob.hull_2d).tolist(),
                 "area_m2": ob.area_m2,
-                "latitude_deg": lat,
-                "longitude_deg": lon,
-                "course_over_ground_rad": float(
-                    yaw_enu_to_bearing(math.atan2(ob.velocity[1], ob.velocity[0]))
-                ),
-                "speed_over_ground_mps": speed,
-                "range_m": float(np.hypot(rel[0], rel[1])),
-                "bearing_rad": float(yaw_enu_to_bearing(math.atan2(rel[1], rel[0]))),
-                "cpa_m": cpa,
-                "tcpa_s": tcpa,
+                "latitude_deg": lats[i],
+                "longitude_deg": lons[i],
+                "course_over_ground_rad": course[i],
+                "speed_over_ground_mps": speed[i],
+                "range_m": rng[i],
+                "bearing_rad": bearing[i],
+                "cpa_m": cpa_l[i],
+                "tcpa_s": tcpa_l[i],
                 "source_tracks": dict(ob.source_tracks),
             }
         )
-    ownship = None
-    if plane is not None:
-        lat, lon, _ = plane.enu_to_geodetic(*own)
-        ownship = {"latitude_deg": float(lat), "longitude_deg": float(lon), "position": own.tolist()}
     return {
         "schema": REPORT_SCHEMA,
         "version": REPORT_VERSION,

@@ -1,8 +1,8 @@
 """Where ``seawatch run`` gets its messages: the bag reader inline, in a thread, or in a process.
 
-Reading a bag costs as much as all the obstacle chains together (decompression, CDR
-deserialisation, JPEG decoding of every frame, the IMU attitude merged into each GNSS fix), so
-by default :class:`BagSource` runs :class:`seawatch.io.bag.BagReader` in a child process
+Reading a bag costs decompression, CDR deserialisation, the JPEG decoding of the frames
+processed and the IMU attitude merged into each GNSS fix (about 2 s of CPU for a 30 s harbor
+mission with all sensors, a twentieth of the pipeline's), so by default :class:`BagSource` runs :class:`seawatch.io.bag.BagReader` in a child process
 (``mode="process"``: ``python -m seawatch.pipeline.bag_source``, a fresh interpreter, so nothing
 of the caller's ``__main__`` is re-run) that sends the messages in batches of pickles through a
 pipe (the pipe's buffer bounds how far it reads ahead); ``mode="thread"`` reads in a thread of this process (JPEG decoding and
@@ -11,7 +11,11 @@ zstd release the GIL), ``mode="inline"`` in the caller's loop.
 What crosses the process boundary is only what the pipeline uses: a camera frame the pipeline
 will not process (:class:`CameraGate`: decimated, duplicated, late, or before the first nav fix)
 and every IMU sample travel as a :class:`MessageStub` (stamp, sensor, kind, reason) instead of
-their arrays; ground truth of sensors the evaluation does not use is dropped. The same
+their arrays; ground truth of sensors the evaluation does not use is dropped. The reader is
+asked for only what is used: the gate decides as the reader reads each frame
+(``BagReader(decode_images=...)``), so only the frames processed are JPEG-decoded, and only the
+truth streams of ``truth_sensors`` are parsed (``BagReader(truth=...)``). In every mode the
+gate runs where the reader runs (in thread mode, the reader's thread). The same
 :class:`CameraGate` decides in every mode, so the three modes give the same result (tested).
 The reader's ``stats`` and ``warnings`` come back at the end (warnings are re-issued here as
 :class:`~seawatch.io.bag.BagWarning`), and an exception raised by the reader is re-raised in the
@@ -118,9 +122,14 @@ class _ThreadedIterator:
         self._thread.join(timeout=5.0)
 
 
-def _slim(message, gate: CameraGate, camera_sensors: frozenset, truth_sensors: frozenset):
-    """The message as the pipeline needs it, a stub, or ``None`` (not needed at all)."""
-    from seawatch.io.bag import Truth, TruthMask
+def _slim(message, gate: CameraGate, camera_sensors: frozenset, truth_sensors: frozenset,
+          reasons: dict | None = None):
+    """The message as the pipeline needs it, a stub, or ``None`` (not needed at all).
+
+    ``reasons``: ``(sensor, stamp) -> reason`` of the frames the reader left undecoded because
+    the gate did not take them (see :func:`_reader`).
+    """
+    from seawatch.io.bag import Truth, TruthMask, UndecodedFrame
     from seawatch.types import CameraFrame, ImuSample, NavState
 
     if isinstance(message, Truth):
@@ -129,13 +138,42 @@ def _slim(message, gate: CameraGate, camera_sensors: frozenset, truth_sensors: f
         return None
     if isinstance(message, ImuSample):
         return MessageStub(message.stamp_ns, message.sensor, message.kind)
+    if isinstance(message, UndecodedFrame):
+        reason = (reasons or {}).pop((message.sensor, message.stamp_ns), None)
+        return MessageStub(message.stamp_ns, message.sensor, message.kind, reason)
     if isinstance(message, NavState):
         gate.observe_nav()
-    elif isinstance(message, CameraFrame) and message.sensor in camera_sensors:
+    elif isinstance(message, CameraFrame) and message.sensor in camera_sensors and reasons is None:
         reason = gate.decide(message.stamp_ns, message.sensor)
         if reason is not None:
             return MessageStub(message.stamp_ns, message.sensor, message.kind, reason)
     return message
+
+
+def _reader(path, config, topic_map, gate: CameraGate, camera_sensors: frozenset, truth_sensors: frozenset):
+    """``(reader, slimmed messages)``: a :class:`BagReader` that decodes only the frames the gate
+    takes and parses only the truth of ``truth_sensors``, and its messages through :func:`_slim`."""
+    from seawatch.io.bag import BagReader
+
+    reasons: dict = {}
+
+    def decode(stamp_ns: int, sensor: str) -> bool:
+        # frames of cameras without a chain are not decoded: the pipeline only counts them
+        reason = gate.decide(stamp_ns, sensor) if sensor in camera_sensors else None
+        if sensor in camera_sensors and reason is None:
+            return True
+        reasons[(sensor, stamp_ns)] = reason
+        return False
+
+    reader = BagReader(path, config, topic_map, truth=truth_sensors, decode_images=decode)
+
+    def messages():
+        for message in reader:
+            slim = _slim(message, gate, camera_sensors, truth_sensors, reasons)
+            if slim is not None:
+                yield slim
+
+    return reader, messages()
 
 
 def _child_main(argv) -> None:
@@ -148,7 +186,6 @@ def _child_main(argv) -> None:
 
     warnings.simplefilter("ignore")  # collected in reader.warnings and re-issued by the parent
     from seawatch.config import parse_config
-    from seawatch.io.bag import BagReader
 
     args = json.loads(argv[0])
     out = sys.stdout.buffer
@@ -162,14 +199,11 @@ def _child_main(argv) -> None:
     error = None
     try:
         config = parse_config(args["config"], f"{args['path']} (config)") if args["config"] is not None else None
-        reader = BagReader(args["path"], config, args["topic_map"])
         gate = CameraGate(args["rate_hz"], args["expect_nav"])
         cameras, truths = frozenset(args["camera_sensors"]), frozenset(args["truth_sensors"])
+        reader, messages = _reader(args["path"], config, args["topic_map"], gate, cameras, truths)
         batch: list = []
-        for message in reader:
-            slim = _slim(message, gate, cameras, truths)
-            if slim is None:
-                continue
+        for slim in messages:
             batch.append(slim)
             if len(batch) >= BATCH:
                 send(("msgs", batch))
@@ -210,18 +244,13 @@ class BagSource:
         if self.mode == "process":
             yield from self._from_process()
             return
-        from seawatch.io.bag import BagReader
-
-        reader = BagReader(self.path, self.config, self.topic_map)
         gate = CameraGate(self.rate_hz, self.expect_nav)
-        source = iter(reader)
-        if self.mode == "thread":
-            self._thread_iter = source = _ThreadedIterator(reader)
+        reader, source = _reader(self.path, self.config, self.topic_map, gate, self.camera_sensors,
+                                 self.truth_sensors)
+        if self.mode == "thread":  # the gate decides in the reader's thread, in reading order
+            self._thread_iter = source = _ThreadedIterator(source)
         try:
-            for message in source:
-                slim = _slim(message, gate, self.camera_sensors, self.truth_sensors)
-                if slim is not None:
-                    yield slim
+            yield from source
         finally:
             self.stats, self.warnings = dict(reader.stats), list(reader.warnings)
 

@@ -43,6 +43,9 @@ def _mount_subcommands() -> None:
     from seawatch.cli_mission import mission
 
     app.command("mission")(mission)
+    from seawatch.cli_convert import convert
+
+    app.command("convert")(convert)
 
 
 _mount_subcommands()

@@ -1,7 +1,12 @@
-"""``seawatch mission``: closed-loop missions in simulation (gate, obstacle-field, circling)."""
+"""``seawatch mission``: closed-loop missions in simulation (gate, obstacle-field, circling).
+
+Runs :func:`seawatch.sim.closed_loop.run_many` (issue 9); ``--json`` writes the summary
+(figures and one row per seed) so that the tables of ``docs/missions.md`` can be regenerated.
+"""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import typer
@@ -12,30 +17,43 @@ __all__ = ["mission"]
 def mission(
     name: str = typer.Argument(..., help="gate, obstacle-field or circling"),
     seed: int = typer.Option(0, "--seed", help="layout seed (the first seed with --runs)"),
-    runs: int = typer.Option(1, "--runs", help="run this many random layouts and summarise"),
+    runs: int = typer.Option(1, "--runs", min=1, help="run this many random layouts (seeds seed..seed+runs-1)"),
     perception: str = typer.Option("truth", "--perception", help="truth (perfect perception) or pipeline"),
     plot: Path | None = typer.Option(None, "--plot", help="bird's-eye PNG of the (first) run"),
+    jobs: int = typer.Option(1, "--jobs", min=1, help="worker processes for --runs (multiprocessing)"),
+    json_path: Path | None = typer.Option(None, "--json", help="write the summary as JSON here ('-': stdout)"),
 ) -> None:
     """Run a mission in closed loop; print success rate, collisions, violations, clearance, time."""
-    from seawatch.sim.closed_loop import MISSIONS, run_many
+    from seawatch.sim.closed_loop import MISSIONS, run_many, summary_json
 
     if name not in MISSIONS:
         raise typer.BadParameter(f"unknown mission {name!r}; available: {', '.join(MISSIONS)}")
     if perception not in ("truth", "pipeline"):
         raise typer.BadParameter("--perception: truth or pipeline")
+    quiet = json_path is not None and str(json_path) == "-"
 
     def progress(o):
-        typer.echo(f"seed {o.seed}: {'ok' if o.success else 'FAIL ' + o.reason}, t={o.time_s:.1f} s, "
-                   f"collisions={o.collisions}, violations={o.violations}, clearance={o.min_clearance_m:.2f} m, "
-                   f"wall={o.wall_s:.1f} s")
+        if not quiet:
+            typer.echo(f"seed {o.seed}: {'ok' if o.success else 'FAIL ' + o.reason}, t={o.time_s:.1f} s, "
+                       f"collisions={o.collisions}, violations={o.violations}, "
+                       f"clearance={o.min_clearance_m:.2f} m, wall={o.wall_s:.1f} s", err=False)
 
-    summary = run_many(name, range(seed, seed + runs), perception, progress)
-    typer.echo(f"{name} [{perception}] runs={summary['runs']} success={100 * summary['success_rate']:.1f}% "
-               f"collisions={summary['collisions']} violations={summary['violations']} "
-               f"(runs: {summary['runs_with_violation']}) min clearance={summary['min_clearance_m']:.2f} m "
-               f"mean time={summary['mean_time_s']:.1f} s")
+    summary = run_many(name, range(seed, seed + runs), perception, progress, jobs=jobs)
+    line = (f"{name} [{perception}] runs={summary['runs']} success={100 * summary['success_rate']:.1f}% "
+            f"collisions={summary['collisions']} (runs: {summary['runs_with_collision']}) "
+            f"violations={summary['violations']} (runs: {summary['runs_with_violation']}) "
+            f"min clearance={summary['min_clearance_m']:.2f} m mean time={summary['mean_time_s']:.1f} s")
+    if json_path is not None:
+        text = json.dumps(summary_json(summary), indent=1)
+        if quiet:
+            typer.echo(text)
+        else:
+            json_path.write_text(text + "\n")
+    if not quiet:
+        typer.echo(line)
     if plot is not None:
         from seawatch.sim.closed_loop import plot_outcome
 
         plot_outcome(summary["outcomes"][0], plot)
-        typer.echo(f"wrote {plot}")
+        if not quiet:
+            typer.echo(f"wrote {plot}")

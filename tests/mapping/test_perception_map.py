@@ -74,3 +74,81 @@ def test_rasterize_helpers_clip_at_edges():
     rasterize_circles(g, [[-1.0, -1.0]], [2.0])
     rasterize_polygons(g, [np.array([[8.0, 8.0], [20.0, 8.0], [20.0, 20.0]])])
     assert g.blocked[0, 0] and g.blocked.sum() < g.blocked.size
+
+
+def test_static_entry_with_noisy_velocity_is_not_moving():
+    """A buoy the tracker gives 0.8 m/s but that stays put is static: not extrapolated, not
+    dropped after moving_keep_s."""
+    cfg = MapConfig(moving_keep_s=2.0)
+    m = PerceptionMap(LAT, LON, cfg)
+    ns = int(1e8)
+    for k in range(31):  # 3 s at 10 Hz, velocity noise but no displacement
+        v = (0.8 * math.cos(k), 0.8 * math.sin(k))
+        m.update(k * ns, LAT, LON, math.pi / 2, [MapObservation(1, (20.0, 0.0), v, "buoy")])
+    e = m.entries[1]
+    assert e.speed_mps > cfg.moving_speed_mps and not m.is_moving(e)
+    for k in range(31, 31 + 60):  # 6 s turned away (out of view)
+        m.update(k * ns, LAT, LON, -math.pi / 2, [])
+    assert 1 in m.entries
+    xy, radii, _ = m.positions_at(91 * ns)
+    assert np.allclose(xy[0], [0.0, 20.0], atol=1e-3) and radii[0] == 5.0
+
+
+def test_moving_entry_with_displacement_stays_moving():
+    m = PerceptionMap(LAT, LON)
+    ns = int(1e8)
+    for k in range(31):  # 2 m/s east for 3 s (ahead = north, so east is -y in base_link)
+        m.update(k * ns, LAT, LON, math.pi / 2, [MapObservation(1, (30.0, -0.2 * k), (2.0, 0.0), "kayak")])
+    assert m.is_moving(m.entries[1])
+
+
+def test_confirmed_obstacle_survives_short_misses_in_view():
+    cfg = MapConfig(in_view_miss_s=2.0, confirmed_miss_s=8.0, confirmed_hits=20)
+    m = PerceptionMap(LAT, LON, cfg)
+    ns = int(1e8)
+    for k in range(25):  # confirmed: 25 updates
+        m.update(k * ns, LAT, LON, math.pi / 2, [MapObservation(1, (20.0, 0.0), label="buoy"),
+                                                  *([MapObservation(2, (25.0, 5.0), label="buoy")] if k < 3 else [])])
+    # both in view, unseen for 5 s: the weak one (3 updates) goes, the confirmed one stays
+    for k in range(25, 75):
+        m.update(k * ns, LAT, LON, math.pi / 2, [])
+    assert 1 in m.entries and 2 not in m.entries
+    for k in range(75, 110):  # 8.5 s in view unseen in total: removed
+        m.update(k * ns, LAT, LON, math.pi / 2, [])
+    assert 1 not in m.entries
+
+
+def test_unseen_time_counts_only_in_view():
+    """An obstacle out of view for a long time is not dropped the moment it comes back into view."""
+    cfg = MapConfig(in_view_miss_s=2.0)
+    m = PerceptionMap(LAT, LON, cfg)
+    m.update(0, LAT, LON, math.pi / 2, [MapObservation(1, (20.0, 0.0), label="buoy")])
+    ns = int(1e8)
+    for k in range(1, 200):  # 20 s looking away
+        m.update(k * ns, LAT, LON, -math.pi / 2, [])
+    for k in range(200, 215):  # 1.5 s looking at it, unseen: still kept
+        m.update(k * ns, LAT, LON, math.pi / 2, [])
+    assert 1 in m.entries
+    for k in range(215, 226):  # over 2 s in view unseen: removed
+        m.update(k * ns, LAT, LON, math.pi / 2, [])
+    assert 1 not in m.entries
+
+
+def test_label_votes_fade_and_specific_beats_bare_class():
+    """A colour read wrongly at range is overruled by the later, closer reads; a bare "post"
+    (colour not read this cycle) never replaces a colour."""
+    m = PerceptionMap(LAT, LON)
+    ns = int(1e8)
+    k = 0
+    for _ in range(60):  # 6 s read as white
+        m.update(k * ns, LAT, LON, math.pi / 2, [MapObservation(1, (20.0, 0.0), label="post_white")])
+        k += 1
+    for _ in range(30):  # 3 s read as green (closer)
+        m.update(k * ns, LAT, LON, math.pi / 2, [MapObservation(1, (20.0, 0.0), label="post_green")])
+        k += 1
+    assert m.entries[1].label == "post_green"  # a cumulative count would still say white (60 > 30)
+    for _ in range(50):
+        m.update(k * ns, LAT, LON, math.pi / 2, [MapObservation(1, (20.0, 0.0), label="post")])
+        k += 1
+    e = m.entries[1]
+    assert e.label == "post_green" and e.safety_radius_m == 1.5

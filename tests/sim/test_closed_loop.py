@@ -33,11 +33,31 @@ def test_colour_rules():
     assert classify_colour(np.array([[90, 110, 130]] * 5, np.uint8)) is None
 
 
-def test_truth_missions_close_the_loop():
+def test_truth_missions_close_the_loop_and_summary_is_json():
+    import json
+
+    from seawatch.sim.closed_loop import summarise, summary_json
+
     for mission in ("gate", "obstacle-field", "circling"):
         o = run_mission(mission, 4, "truth")
         assert o.success, (mission, o.reason)
         assert o.collisions == 0
+        s = json.loads(json.dumps(summary_json(summarise(mission, "truth", [o]))))
+        assert s["runs"] == 1 and s["success_rate"] == 1.0 and s["seeds"] == [4]
+        assert abs(s["min_clearance_m"] - o.min_clearance_m) < 1e-9 and s["runs_detail"][0]["seed"] == 4
+
+
+def test_run_many_rejects_bad_arguments():
+    import pytest
+
+    from seawatch.sim.closed_loop import run_many
+
+    with pytest.raises(ValueError, match="unknown mission"):
+        run_many("regatta", [0])
+    with pytest.raises(ValueError, match="perception"):
+        run_many("gate", [0], "radar")
+    with pytest.raises(ValueError, match="jobs"):
+        run_many("gate", [0], jobs=0)
 
 
 def test_gnss_error_is_a_bounded_random_walk():

@@ -65,6 +65,21 @@ class MapConfig(BaseModel):
     in_view_miss_s: Positive = Field(
         4.0, description="an obstacle that should be in view but is unseen this long is removed "
         "(the lidar misses small objects at range for seconds; shorter makes the plan flicker)")
+    confirmed_hits: Annotated[int, Field(ge=1)] = Field(
+        20, description="an entry updated this many times (2 s of 10 Hz tracks) is a confirmed obstacle")
+    confirmed_miss_s: Positive = Field(
+        15.0, description="a confirmed static obstacle is removed only after this long *in view* and unseen "
+        "(small buoys are missed by the lidar for seconds at a time; dropping them makes the boat cut corners)")
+    moving_evidence_s: Positive = Field(
+        2.0, description="after an entry has been observed this long, it counts as moving only if its net "
+        "displacement since first seen confirms the tracker's velocity (a static buoy with a noisy velocity "
+        "is neither extrapolated nor dropped after moving_keep_s)")
+    moving_min_displacement_m: NonNegative = Field(
+        2.5, description="the net displacement (m) a moving entry must show after moving_evidence_s (a "
+        "buoy's first fixes at 40 m are off by up to ~1.5 m)")
+    label_memory_s: Positive = Field(
+        4.0, description="time constant (s) with which an entry's label votes fade (colours read at range "
+        "are often wrong; the closer reads must win)")
     view_range_m: Positive = Field(50.0, description="range within which the sensors see obstacles (m)")
     view_min_range_m: NonNegative = Field(
         10.0, description="closer than this an obstacle may be under the lidar's lowest beam (a VLP-16 at "

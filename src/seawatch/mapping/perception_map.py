@@ -14,12 +14,22 @@ geodesic (:func:`seawatch.geometry.geodesy.destination`, pyproj ``Geod.fwd``) is
 111 km formula is kept only as a documented comparison (:func:`geolocation_error_table`): it is
 off by decimetres at 50 m and by tens of metres at 5 km (docs/missions.md gives the table).
 
-Persistence. A static obstacle (speed below ``moving_speed_mps``) is kept ``static_keep_s``
-after it was last seen when it is out of the sensors' view (behind the boat, beyond the range),
-and removed after ``in_view_miss_s`` when it should be in view but is not seen (a false alarm,
-or it left); "in view" is between ``view_min_range_m`` (closer, a low object is under the
-lidar's lowest beam) and 90 % of ``view_range_m``, within 85 % of the half field of view. A moving obstacle is predicted with its velocity, its radius grows with the time
-unseen (``moving_radius_growth`` x speed x age) and it is dropped after ``moving_keep_s``.
+Persistence. A static obstacle (see :meth:`PerceptionMap.is_moving`: the tracker's speed below
+``moving_speed_mps``, or no net displacement after ``moving_evidence_s``) is kept
+``static_keep_s`` after it was last seen when it is out of the sensors' view (behind the boat,
+beyond the range), and removed when it has spent ``in_view_miss_s`` *in view* without being seen
+(a false alarm, or it left; the time in view is accumulated, so an obstacle coming back into
+view is not dropped before the tracker can confirm it again); the time needed grows linearly
+with the entry's updates, from ``in_view_miss_s`` for one to ``confirmed_miss_s`` for a
+confirmed obstacle (``confirmed_hits`` updates), as missing a real buoy is worse than a detour
+around a false alarm. "In view" is between ``view_min_range_m`` (closer, a low object is under
+the lidar's lowest beam) and 90 % of ``view_range_m``, within 85 % of the half field of view.
+A moving obstacle is predicted with its velocity, its radius grows with the time unseen
+(``moving_radius_growth`` x speed x age) and it is dropped after ``moving_keep_s``.
+
+Labels. Each update votes for its label; the votes fade with ``label_memory_s`` (a post's
+colour read at 30-40 m is often wrong, the closer reads must win), and a bare class
+(``post``) never outvotes a specific label (``post_red``).
 """
 
 from __future__ import annotations
@@ -72,6 +82,13 @@ class MapEntry:
     last_seen_ns: int
     hits: int = 1
     labels: dict = field(default_factory=dict)
+    first_east_m: float = math.nan
+    first_north_m: float = math.nan
+    unseen_in_view_s: float = 0.0  # time spent in the sensors' view without being seen
+
+    def __post_init__(self) -> None:
+        if math.isnan(self.first_east_m):
+            self.first_east_m, self.first_north_m = self.east_m, self.north_m
 
     @property
     def xy(self) -> np.ndarray:
@@ -96,6 +113,26 @@ class PerceptionMap:
         self._stamp_ns = 0
         self._next_id = 1_000_000
 
+    # -- motion ---------------------------------------------------------------------------------
+    def is_moving(self, entry: MapEntry) -> bool:
+        """Moving: the tracker's speed is above ``moving_speed_mps`` and, once the entry has been
+        observed for ``moving_evidence_s``, its net displacement since first seen confirms it
+        (at least ``moving_min_displacement_m``, half the threshold speed on average, and within 60
+        degrees of the tracker's velocity)."""
+        cfg = self.config
+        if entry.speed_mps <= cfg.moving_speed_mps:
+            return False
+        life = (entry.last_seen_ns - entry.first_seen_ns) * 1e-9
+        if life < cfg.moving_evidence_s:
+            return True
+        dx, dy = entry.east_m - entry.first_east_m, entry.north_m - entry.first_north_m
+        net = math.hypot(dx, dy)
+        if net < cfg.moving_min_displacement_m or net / life < 0.5 * cfg.moving_speed_mps:
+            return False
+        # and in the direction of the tracker's velocity (noise points anywhere)
+        vx, vy = entry.velocity_enu[:2]
+        return (dx * vx + dy * vy) >= 0.5 * net * entry.speed_mps
+
     # -- radii ------------------------------------------------------------------------------
     def safety_radius(self, label: str) -> float:
         radii = self.config.safety_radius_m
@@ -105,7 +142,7 @@ class PerceptionMap:
         """Safety radius, grown for a moving obstacle by its speed x the time unseen."""
         stamp_ns = self._stamp_ns if stamp_ns is None else stamp_ns
         age = max(0.0, (stamp_ns - entry.last_seen_ns) * 1e-9)
-        if entry.speed_mps > self.config.moving_speed_mps:
+        if self.is_moving(entry):
             return entry.safety_radius_m + self.config.moving_radius_growth * entry.speed_mps * age
         return entry.safety_radius_m
 
@@ -115,6 +152,7 @@ class PerceptionMap:
         """Add this cycle's obstacles (relative to the vessel at the GNSS fix, ENU ``heading_yaw_rad``)
         and age the map; returns the live entries."""
         cfg = self.config
+        dt = max(0.0, (int(stamp_ns) - self._stamp_ns) * 1e-9) if self._stamp_ns else 0.0
         self._stamp_ns = int(stamp_ns)
         changed = False
         if observations:
@@ -134,16 +172,17 @@ class PerceptionMap:
         for oid in list(self.entries):
             e = self.entries[oid]
             age = (stamp_ns - e.last_seen_ns) * 1e-9
-            moving = e.speed_mps > cfg.moving_speed_mps
-            if moving:
+            if self.is_moving(e):
                 if age > cfg.moving_keep_s:
                     del self.entries[oid]
                     changed = True
                 continue
-            if age > cfg.static_keep_s:
-                del self.entries[oid]
-                changed = True
-            elif age > cfg.in_view_miss_s and self._in_view(e.xy, vessel, heading_yaw_rad):
+            if age > 0 and self._in_view(e.xy, vessel, heading_yaw_rad):
+                e.unseen_in_view_s += dt
+            # the evidence needed to delete grows with the evidence for the obstacle
+            w = min(1.0, (e.hits - 1) / max(1, cfg.confirmed_hits - 1))
+            miss_s = cfg.in_view_miss_s + w * max(0.0, cfg.confirmed_miss_s - cfg.in_view_miss_s)
+            if age > cfg.static_keep_s or e.unseen_in_view_s > miss_s:
                 del self.entries[oid]
                 changed = True
         if changed:
@@ -165,7 +204,7 @@ class PerceptionMap:
             # a re-initiated track of a mapped static obstacle: re-key the nearest entry
             near = min(self.entries.values(), key=lambda e: math.hypot(e.east_m - east, e.north_m - north))
             if (math.hypot(near.east_m - east, near.north_m - north) < self.config.associate_radius_m
-                    and near.speed_mps <= self.config.moving_speed_mps):
+                    and not self.is_moving(near)):
                 del self.entries[near.obstacle_id]
                 near.obstacle_id = o.obstacle_id
                 self.entries[o.obstacle_id] = entry = near
@@ -182,10 +221,19 @@ class PerceptionMap:
         entry.velocity_enu = np.asarray(o.velocity_enu, float)[:2].copy()
         if o.size_m is not None:
             entry.size_m = np.asarray(o.size_m, float)
+        dt_seen = (self._stamp_ns - entry.last_seen_ns) * 1e-9
         entry.last_seen_ns = self._stamp_ns
+        entry.unseen_in_view_s = 0.0
         entry.hits += 1
-        entry.labels[label] = entry.labels.get(label, 0) + 1
+        # label votes fade with label_memory_s (a colour read at long range is overruled by the
+        # closer, better reads); a bare class ("post") never outvotes a specific one ("post_red")
+        fade = math.exp(-max(0.0, dt_seen) / self.config.label_memory_s)
+        for k in entry.labels:
+            entry.labels[k] *= fade
+        entry.labels[label] = entry.labels.get(label, 0.0) + 1.0
         informative = {k: v for k, v in entry.labels.items() if k != "obstacle"}
+        specific = {k: v for k, v in informative.items() if "_" in k}
+        informative = specific or informative
         entry.label = max(informative, key=informative.get) if informative else "obstacle"
         entry.safety_class = safety_class(entry.label)
         entry.safety_radius_m = self.safety_radius(entry.label)
@@ -193,13 +241,15 @@ class PerceptionMap:
 
     # -- outputs ----------------------------------------------------------------------------
     def positions_at(self, stamp_ns: int) -> tuple[np.ndarray, np.ndarray, list[MapEntry]]:
-        """ENU positions ``(k, 2)`` (moving entries predicted to ``stamp_ns``) and radii ``(k,)``."""
+        """ENU positions ``(k, 2)`` (moving entries predicted to ``stamp_ns``, static ones where last
+        seen) and radii ``(k,)``."""
         entries = list(self.entries.values())
         if not entries:
             return np.zeros((0, 2)), np.zeros(0), []
         xy = np.array([e.xy for e in entries])
         dt = np.array([max(0.0, (stamp_ns - e.last_seen_ns) * 1e-9) for e in entries])
-        vel = np.array([e.velocity_enu[:2] for e in entries])
+        # only moving entries are predicted (a static one's noisy tracker velocity would walk it away)
+        vel = np.array([e.velocity_enu[:2] if self.is_moving(e) else np.zeros(2) for e in entries])
         xy = xy + vel * dt[:, None]
         radii = np.array([self.effective_radius(e, stamp_ns) for e in entries])
         return xy, radii, entries
@@ -214,7 +264,7 @@ class PerceptionMap:
         grid = OccupancyGrid.empty(x0, y0, width_m, height_m, cfg.cell_size_m)
         xy, radii, entries = self.positions_at(stamp_ns)
         if exclude_moving and len(entries):
-            keep = np.array([e.speed_mps <= cfg.moving_speed_mps for e in entries])
+            keep = np.array([not self.is_moving(e) for e in entries])
             xy, radii = xy[keep], radii[keep]
         margin = cfg.planning_margin_m if extra_margin_m is None else extra_margin_m
         rasterize_circles(grid, xy, radii * radius_scale + margin)

@@ -5,8 +5,11 @@ returns a :class:`Command` (a goal waypoint, the heading and speed to steer now,
 
 * :class:`GateMission`: find the red and green posts of each gate (a red and a green post 4-14 m
   apart), target the gate's midpoint, pass through along the gate's normal (red to port), then
-  look for the next gate ahead; done when no new gate shows up ``search_after_gate_m`` past the
-  last one;
+  look for the next gate ahead (the exit point behind the gate is moved off any other obstacle's
+  safety radius, and with an obstacle right behind the gate the boat passes slowly at the
+  lateral offset farthest from it); posts ahead that form no gate yet (colour unresolved at
+  range) are approached to within ``approach_m``; done when no new gate or post shows up
+  ``search_after_gate_m`` past the last one;
 * :class:`ObstacleFieldMission`: cross the field to a goal without entering any safety radius;
 * :class:`CirclingMission`: circle the post of a given colour at a given radius, clockwise.
 
@@ -18,6 +21,14 @@ the safety radii (a buoy inside a gate), the planner falls back to the radii sca
 ``fallback_radius_scale`` and says so in the command's ``note``; when even that fails (the goal
 area is walled off), the goal is relaxed to the reachable free cell nearest to it; with no path
 at all the boat holds position (speed 0) instead of steering at the goal.
+
+Under the plan, two reactive rules (:meth:`Navigator._obstacle_guard`): where the course runs
+into an inflated safety disc, the speed is limited to the distance to it over
+``reaction_time_s`` (a late detection leaves room to turn; passes are not slowed), and inside
+an inflated safety disc the heading keeps an outward component (the boat backs out along the radius instead of following a
+path that grazes the obstacle). Replanning has hysteresis (:meth:`Navigator._keep_old_plan`):
+the current path is kept while it stays free and a new plan is not clearly shorter, so a map
+change elsewhere does not flip the boat to the other side of an obstacle next to it.
 """
 
 from __future__ import annotations
@@ -88,13 +99,27 @@ def _reachable_near(grid, pos: np.ndarray, goal: np.ndarray):
     return pts[i]
 
 
+def _kept(old: PlanResult, rest: np.ndarray) -> PlanResult:
+    import dataclasses
+
+    return dataclasses.replace(old, status="kept", path=rest, raw_cells=None)
+
+
 class Navigator:
     """Plan to a goal on the map and steer along the plan (see the module docstring)."""
 
     def __init__(self, cruise_speed_mps: float = 2.0, lookahead_m: float = 3.0, replan_s: float = 2.0,
                  window_margin_m: float = 30.0, fallback_radius_scale: float = 0.5,
-                 goal_tolerance_m: float = 4.0) -> None:
+                 goal_tolerance_m: float = 4.0, reaction_time_s: float = 2.0, min_speed_mps: float = 0.6,
+                 escape_min_outward: float = 0.5, keep_gain: float = 0.25,
+                 fallback_speed_mps: float = 1.0) -> None:
+        self.fallback_speed_mps = fallback_speed_mps
         self.goal_tolerance_m = goal_tolerance_m
+        self.reaction_time_s = reaction_time_s
+        self.min_speed_mps = min_speed_mps
+        self.escape_min_outward = escape_min_outward
+        self.scale = 1.0  # the radius scale of the current plan (1, or a fallback)
+        self.keep_gain = keep_gain
         self.walls: list[tuple[np.ndarray, np.ndarray]] = []
         self.cruise_speed_mps = cruise_speed_mps
         self.lookahead_m = lookahead_m
@@ -124,6 +149,8 @@ class Navigator:
                 if scale != 1.0:
                     plan.status = f"fallback x{scale}:{plan.status}"
                 break
+        self.scale = scale
+        plan = self._keep_old_plan(pos, goal, plan, grid)
         if not plan.ok and grid.contains(pos):
             # goal relaxation: the reachable free cell nearest to the goal (same free component)
             relaxed = _reachable_near(grid, pos, goal)
@@ -154,16 +181,95 @@ class Navigator:
         turn = abs(_wrap(heading - yaw))
         speed *= max(0.35, math.cos(min(turn, math.pi / 2)))
         speed = min(speed, max(0.6, 0.5 * float(np.hypot(*(goal - pos)))))
-        # CPA guard against moving map entries
+        if self.scale < 1.0:  # only a plan with reduced radii exists: a tight spot, go slowly
+            speed = min(speed, self.fallback_speed_mps)
         xy, radii, entries = world_map.positions_at(stamp_ns)
-        moving = [i for i, e in enumerate(entries) if e.speed_mps > world_map.config.moving_speed_mps]
-        note = "" if self.plan is None else self.plan.status
+        heading, speed, guard = self._obstacle_guard(pos, heading, speed, xy, radii * self.scale
+                                                     + world_map.config.planning_margin_m, yaw)
+        # CPA guard against moving map entries
+        moving = [i for i, e in enumerate(entries) if world_map.is_moving(e)]
+        note = ("" if self.plan is None else self.plan.status) + guard
         if moving:
             vel = np.array([entries[i].velocity_enu for i in moving])
             heading, speed, clear = choose_velocity(pos, heading, speed, xy[moving], vel, radii[moving] + 1.0)
             if not clear:
                 note += " cpa-slow"
         return Command(heading, speed, (float(target[0]), float(target[1])), False, note)
+
+    def _keep_old_plan(self, pos: np.ndarray, goal: np.ndarray, plan: PlanResult, grid) -> PlanResult:
+        """Hysteresis: keep the current path when it still leads to the same goal through free
+        cells of the new grid and the new plan is not clearly shorter (< ``1 - keep_gain``), so
+        that an obstacle appearing or vanishing elsewhere does not flip the boat from one side
+        of an obstacle to the other (the turn back is what brings it inside a safety radius)."""
+        old = self.plan
+        if (old is None or not old.ok or not plan.ok or len(old.path) < 2 or self.scale != 1.0
+                or float(np.hypot(*(old.path[-1] - plan.path[-1]))) > 1.0):
+            return plan
+        path = old.path
+        seg = np.diff(path, axis=0)
+        lengths = np.maximum(np.hypot(seg[:, 0], seg[:, 1]), 1e-9)
+        s = np.clip(np.sum((pos - path[:-1]) * seg, axis=1) / lengths**2, 0.0, 1.0)
+        proj = path[:-1] + s[:, None] * seg
+        i = int(np.argmin(np.hypot(*(proj - pos).T)))
+        if float(np.hypot(*(proj[i] - pos))) > 2.0:
+            return plan
+        rest = np.vstack([pos, path[i + 1:]])
+        if not all(segment_free(grid, a, b) for a, b in zip(rest[:-1], rest[1:], strict=True)):
+            return plan
+        rest_len = float(np.sum(np.hypot(*np.diff(rest, axis=0).T)))
+        new_len = float(np.sum(np.hypot(*np.diff(plan.path, axis=0).T)))
+        if new_len < (1.0 - self.keep_gain) * rest_len:
+            return plan
+        return _kept(old, rest)
+
+    def _obstacle_guard(self, pos: np.ndarray, heading: float, speed: float, xy: np.ndarray,
+                        radii: np.ndarray, yaw: float | None = None) -> tuple[float, float, str]:
+        """Reactive layer under the plan (``radii``: the inflated radii the plan used).
+
+        * Inside an inflated disc (a late detection, a map update, the turning circle): the
+          heading is turned, towards the planned one, only as far as it keeps an outward
+          component >= ``escape_min_outward`` away from the nearest such obstacle, at the
+          minimum speed, so the distance to it does not shrink; while the boat's own heading
+          ``yaw`` still points inwards, speed 0 (it turns on the spot).
+        * Time to contact: where the ray along the commanded heading or the current ``yaw``
+          enters an inflated disc, the speed is limited to that distance over
+          ``reaction_time_s`` (a boat that sees a buoy late still has time to turn; a course
+          that passes an obstacle, e.g. through a gate, is not slowed), never below
+          ``min_speed_mps``."""
+        if len(xy) == 0:
+            return heading, speed, ""
+        rel = xy - pos
+        dist = np.hypot(rel[:, 0], rel[:, 1])
+        clear = dist - radii
+        note = ""
+        inside = np.flatnonzero(clear < 0)
+        if len(inside):
+            k = int(inside[np.argmin(clear[inside])])
+            away = math.atan2(-rel[k, 1], -rel[k, 0])
+            dev = _wrap(heading - away)
+            max_dev = math.acos(self.escape_min_outward)
+            if abs(dev) > max_dev:
+                heading = away + math.copysign(max_dev, dev)
+            speed = min(speed, self.min_speed_mps)
+            if yaw is not None and math.cos(_wrap(yaw - away)) < 0.0:
+                speed = 0.0
+            note = " escape"
+        # distance to the first inflated disc along the commanded heading and along the
+        # current yaw (the boat still moves along yaw while it turns)
+        hit = np.full(len(xy), np.inf)
+        for h in (heading,) if yaw is None else (heading, yaw):
+            u = np.array([math.cos(h), math.sin(h)])
+            along = rel @ u
+            perp2 = np.maximum(dist**2 - along**2, 0.0)
+            on_ray = (along > 0) & (perp2 < radii**2) & (clear >= 0)
+            d = along - np.sqrt(np.maximum(radii**2 - perp2, 0.0))
+            hit = np.where(on_ray, np.minimum(hit, np.maximum(d, 0.0)), hit)
+        if np.any(np.isfinite(hit)):
+            limit = float(np.min(hit)) / self.reaction_time_s
+            if limit < speed:
+                speed = max(self.min_speed_mps, limit)
+                note += " slow"
+        return heading, speed, note
 
     def _carrot(self, pos: np.ndarray) -> np.ndarray:
         """The point ``lookahead_m`` along the path beyond the projection of ``pos``."""
@@ -189,7 +295,12 @@ class GateMission:
     """Pass through every red/green gate in turn (WAM-V paper IV, Fig. 23a)."""
 
     def __init__(self, navigator: Navigator | None = None, min_width_m: float = 4.0, max_width_m: float = 14.0,
-                 pass_beyond_m: float = 6.0, search_after_gate_m: float = 12.0, search_step_m: float = 15.0) -> None:
+                 pass_beyond_m: float = 6.0, search_after_gate_m: float = 12.0, search_step_m: float = 15.0,
+                 tight_speed_mps: float = 1.0, post_search_range_m: float = 40.0,
+                 approach_m: float = 7.0) -> None:
+        self.tight_speed_mps = tight_speed_mps
+        self.post_search_range_m = post_search_range_m
+        self.approach_m = approach_m
         self.nav = navigator or Navigator(cruise_speed_mps=2.5)
         self.min_width_m, self.max_width_m = min_width_m, max_width_m
         self.pass_beyond_m = pass_beyond_m
@@ -214,6 +325,35 @@ class GateMission:
             d = (greens[j] - reds[i]) / w
             out.append(((reds[i] + greens[j]) / 2, np.array([-d[1], d[0]]), w))
         return out
+
+    def _exit_goal(self, world_map: PerceptionMap, mid, normal, along, half: float, stamp_ns: int):
+        """The point to aim at beyond the gate: ``pass_beyond_m`` behind its midpoint when that
+        is clear of every other obstacle's inflated safety radius; else the point nearest to it
+        (closer behind the gate, shifted along the gate between the posts' discs) that is clear;
+        else, with an obstacle right behind the gate, the candidate (2.5-6 m behind the gate,
+        between the posts' discs) that keeps the largest clearance from it. Returns
+        ``(goal, clear)``."""
+        xy, radii, entries = world_map.positions_at(stamp_ns)
+        others = [i for i, e in enumerate(entries) if e.safety_class != "post"]
+        default = mid + normal * self.pass_beyond_m
+        if not others:
+            return default, True
+        xy, radii = xy[others], radii[others] + world_map.config.planning_margin_m
+        post_r = world_map.safety_radius("post") + world_map.config.planning_margin_m
+        lateral = max(0.0, half - post_r)
+        offs = np.linspace(-lateral, lateral, 9)
+        best, best_clear = None, -math.inf
+        for beyond in (self.pass_beyond_m, 4.5, 3.5, 2.5):
+            cands = mid + normal * beyond + offs[:, None] * along
+            clear = np.min(np.hypot(*(cands[:, None, :] - xy[None]).transpose(2, 0, 1)) - radii[None], axis=1)
+            ok = np.flatnonzero(clear >= 0)
+            if len(ok):
+                k = int(ok[np.argmin(np.abs(offs[ok]))])
+                return cands[k], True
+            k = int(np.argmax(clear))
+            if clear[k] > best_clear:
+                best, best_clear = cands[k], float(clear[k])
+        return (best if best is not None else default), False
 
     def _width(self, world_map: PerceptionMap, mid: np.ndarray) -> float:
         best = min(self.gates(world_map), key=lambda g: float(np.hypot(*(g[0] - mid))), default=None)
@@ -251,13 +391,31 @@ class GateMission:
             half = 0.5 * self._width(world_map, mid)
             self.nav.walls = [(mid + along * (half + 1.0), mid + along * (half + 80.0)),
                               (mid - along * (half + 1.0), mid - along * (half + 80.0))]
-            goal = mid + normal * self.pass_beyond_m
-            cmd = self.nav.steer(t, pos, yaw, goal, world_map, stamp_ns)
+            goal, free = self._exit_goal(world_map, mid, normal, along, half, stamp_ns)
+            cmd = self.nav.steer(t, pos, yaw, goal, world_map, stamp_ns,
+                                 speed_mps=None if free else self.tight_speed_mps)
+            if not free:
+                cmd.note = "tight " + cmd.note
             cmd.note = f"gate {len(self.passed) + 1} " + cmd.note
             return cmd
-        # no gate in sight: after the last gate, finish; before any, search ahead
+        # no gate in sight. Posts ahead that form no red/green gate yet (colour not resolved at
+        # range, or one post of the pair unseen): approach them to look closer
+        ahead = [e.xy for e in world_map.entries.values()
+                 if e.safety_class == "post" and float(np.dot(e.xy - pos, self.direction)) > 1.0
+                 and float(np.hypot(*(e.xy - pos))) < self.post_search_range_m]
+        if ahead:
+            near = min(ahead, key=lambda p: float(np.hypot(*(p - pos))))
+            d = float(np.hypot(*(near - pos)))
+            if d > self.approach_m + 1.0:
+                goal = near - (near - pos) / d * self.approach_m
+                goal = np.round(goal / 2.0) * 2.0  # on a 2 m lattice: no replan every cycle
+                cmd = self.nav.steer(t, pos, yaw, goal, world_map, stamp_ns, speed_mps=1.2)
+                cmd.note = "approach post " + cmd.note
+                return cmd
+        # after the last gate, finish; before any, search ahead
         anchor = self.passed[-1] if self.passed else None
-        if anchor is not None and float(np.dot(pos - anchor, self.direction)) > self.search_after_gate_m:
+        if (anchor is not None and not ahead
+                and float(np.dot(pos - anchor, self.direction)) > self.search_after_gate_m):
             self.done = True
             return Command(yaw, 0.0, None, True, "done: no further gate")
         goal = pos + self.direction * self.search_step_m

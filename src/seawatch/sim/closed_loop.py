@@ -18,7 +18,8 @@ Perception modes (what is real and what is ground truth):
   camera image (rendered at ``camera_hz``, 2 Hz, at half resolution): the confirmed track is
   projected into the image and the pixels of a window covering the post (0.2-1.5 m above the
   water) are counted as red / green / white by simple RGB rules (:func:`classify_colour`); the
-  majority over frames wins. Nothing from the ground truth enters this mode. The own-ship pose
+  majority of the frames' votes wins, each vote weighted by ``min(1, (15 m / range)^2)`` and
+  older votes fading by 0.8 per frame (colours read at 30-40 m are often washed out to white). Nothing from the ground truth enters this mode. The own-ship pose
   heading given to the detector, the tracker and the map is the simulator's true heading (an
   ideal INS); the own-ship *position* given to the map and to the mission is the true position
   plus a GNSS error (:class:`GnssError`: a first-order Gauss-Markov random walk per axis, 0.5 m
@@ -45,7 +46,8 @@ from seawatch.mapping import MapConfig, MapObservation, PerceptionMap, safety_cl
 from seawatch.planning.missions import make_mission
 from seawatch.sim.boat import BoatModel, BoatParams
 
-__all__ = ["MissionOutcome", "run_mission", "run_many", "classify_colour", "GnssError", "MISSIONS"]
+__all__ = ["MissionOutcome", "run_mission", "run_many", "summarise", "summary_json", "results_table",
+           "classify_colour", "GnssError", "MISSIONS"]
 
 MISSIONS = ("gate", "obstacle-field", "circling")
 _MAX_TIME_S = {"gate": 90.0, "obstacle-field": 80.0, "circling": 90.0}
@@ -159,6 +161,8 @@ class _Pipeline:
         self.camera_period = 1.0 / camera_hz
         self._t_camera = -math.inf
         self.post_min_height_m = post_min_height_m
+        self.colour_full_weight_m = 15.0  # colour reads closer than this count fully, farther ~ 1/range^2
+        self.vote_fade = 0.8  # per camera frame (2 Hz: older reads fade with ~2.5 s)
         self.heights: dict[int, float] = {}
         self.colours: dict[int, dict[str, int]] = {}
 
@@ -222,8 +226,12 @@ class _Pipeline:
                 continue
             colour = classify_colour(image[v0:v1, u0:u1].reshape(-1, 3))
             if colour is not None:
+                # a read at range (few, hazy pixels) counts less; older reads fade
                 votes = self.colours.setdefault(tr.track_id, {})
-                votes[colour] = votes.get(colour, 0) + 1
+                for k in votes:
+                    votes[k] *= self.vote_fade
+                weight = min(1.0, (self.colour_full_weight_m / float(opt[0, 2])) ** 2)
+                votes[colour] = votes.get(colour, 0.0) + weight
 
     def label(self, track_id: int) -> str:
         if self.heights.get(track_id, 0.0) >= self.post_min_height_m:
@@ -250,9 +258,10 @@ def _truth_observations(world, t: float, own, view_range_m: float, half_angle: f
 
 def run_mission(mission: str, seed: int, perception: str = "truth", max_time_s: float | None = None,
                 control_hz: float = 10.0, map_config: MapConfig | None = None,
-                gnss_sigma_m: float | None = None) -> MissionOutcome:
+                gnss_sigma_m: float | None = None, log: list | None = None) -> MissionOutcome:
     """One closed-loop run of ``mission`` on the preset laid out for ``seed``.
-    ``gnss_sigma_m``: the GNSS error of the pipeline mode (default 0.5 m; truth mode: 0)."""
+    ``gnss_sigma_m``: the GNSS error of the pipeline mode (default 0.5 m; truth mode: 0);
+    ``log``: a list that gets ``(t, x, y, heading, speed, note, n_map_entries)`` per control step."""
     from seawatch.sim.presets import build_preset
     from seawatch.sim.world import World
 
@@ -309,6 +318,8 @@ def run_mission(mission: str, seed: int, perception: str = "truth", max_time_s: 
             finished_t = t
             break
         cmd_heading, cmd_speed = command.heading_rad, command.speed_mps
+        if log is not None:
+            log.append((t, boat.x, boat.y, cmd_heading, cmd_speed, command.note, len(wmap.entries)))
         boat.step(cmd_heading, cmd_speed, dt)
         history.push(t + dt, boat)
         traj.append((t + dt, boat.x, boat.y))
@@ -381,17 +392,48 @@ def _score(mission, seed, perception, world, scenario, traj, finished_t, half_be
                           min_clear, traj, objects)
 
 
-def run_many(mission: str, seeds, perception: str = "truth", progress=None) -> dict:
-    """Run ``seeds`` and summarise: success rate, collisions, violations, clearance, time."""
+def _run_one(args) -> MissionOutcome:
+    mission, seed, perception = args
+    return run_mission(mission, int(seed), perception)
+
+
+def run_many(mission: str, seeds, perception: str = "truth", progress=None, jobs: int = 1) -> dict:
+    """Run ``seeds`` and summarise: success rate, collisions, violations, clearance, time.
+
+    ``jobs`` > 1 runs the seeds in that many worker processes (``multiprocessing``, spawn);
+    the outcomes are the same as with one process (every run is seeded by its own seed)."""
+    if mission not in MISSIONS:
+        raise ValueError(f"unknown mission {mission!r}; available: {', '.join(MISSIONS)}")
+    if perception not in ("truth", "pipeline"):
+        raise ValueError(f"perception: expected 'truth' or 'pipeline', got {perception!r}")
+    jobs = int(jobs)
+    if jobs < 1:
+        raise ValueError(f"jobs: expected >= 1, got {jobs}")
+    seeds = [int(s) for s in seeds]
     outcomes = []
-    for s in seeds:
-        o = run_mission(mission, int(s), perception)
-        outcomes.append(o)
-        if progress is not None:
-            progress(o)
+    if jobs == 1 or len(seeds) <= 1:
+        for s in seeds:
+            o = run_mission(mission, s, perception)
+            outcomes.append(o)
+            if progress is not None:
+                progress(o)
+    else:
+        import multiprocessing as mp
+
+        with mp.get_context("spawn").Pool(min(jobs, len(seeds))) as pool:
+            for o in pool.imap(_run_one, [(mission, s, perception) for s in seeds]):
+                outcomes.append(o)
+                if progress is not None:
+                    progress(o)
+    return summarise(mission, perception, outcomes)
+
+
+def summarise(mission: str, perception: str, outcomes: list[MissionOutcome]) -> dict:
+    """The summary of :func:`run_many` from a list of outcomes (``outcomes`` kept in it)."""
     ok = [o for o in outcomes if o.success]
     return {
         "mission": mission, "perception": perception, "runs": len(outcomes),
+        "seeds": [o.seed for o in outcomes],
         "success_rate": len(ok) / max(1, len(outcomes)),
         "collisions": sum(o.collisions for o in outcomes),
         "runs_with_collision": sum(o.collisions > 0 for o in outcomes),
@@ -404,6 +446,25 @@ def run_many(mission: str, seeds, perception: str = "truth", progress=None) -> d
         "failures": [(o.seed, o.reason) for o in outcomes if not o.success],
         "outcomes": outcomes,
     }
+
+
+def summary_json(summary: dict) -> dict:
+    """The JSON-able part of a :func:`run_many` summary: the figures and one row per run
+    (no trajectories); NaN/inf become None."""
+
+    def num(x):
+        x = float(x)
+        return x if math.isfinite(x) else None
+
+    out = {k: v for k, v in summary.items() if k != "outcomes"}
+    for k in ("success_rate", "min_clearance_m", "median_min_clearance_m", "mean_time_s", "mean_wall_s"):
+        out[k] = num(out[k])
+    out["failures"] = [[int(s), r] for s, r in summary["failures"]]
+    out["runs_detail"] = [{"seed": o.seed, "success": o.success, "reason": o.reason, "time_s": num(o.time_s),
+                           "collisions": o.collisions, "violations": o.violations,
+                           "min_clearance_m": num(o.min_clearance_m), "wall_s": num(o.wall_s)}
+                          for o in summary["outcomes"]]
+    return out
 
 
 def plot_outcome(outcome: MissionOutcome, path) -> None:
@@ -430,3 +491,30 @@ def plot_outcome(outcome: MissionOutcome, path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
+
+
+def results_table(summaries) -> str:
+    """A markdown table (docs/missions.md) from :func:`summary_json` dicts (or JSON file paths,
+    as written by ``seawatch mission ... --json FILE``), one row per summary."""
+    import json
+    from pathlib import Path
+
+    rows = ["| mission | perception | runs (seeds) | success | collisions (runs) | runs w/ violation "
+            "| min clearance (m) | median min clearance (m) | mean time (s) | failed seeds (reason) |",
+            "|---|---|---|---|---|---|---|---|---|---|"]
+    for s in summaries:
+        if not isinstance(s, dict):
+            s = json.loads(Path(s).read_text())
+        seeds = s["seeds"]
+        span = f"{min(seeds)}-{max(seeds)}" if seeds else "-"
+        fails = ", ".join(f"{seed} ({reason})" for seed, reason in s["failures"]) or "-"
+
+        def f(x, fmt="{:.2f}"):
+            return "n/a" if x is None else fmt.format(x)
+
+        rows.append(f"| {s['mission']} | {s['perception']} | {s['runs']} ({span}) | "
+                    f"{f(100 * s['success_rate'] if s['success_rate'] is not None else None, '{:.0f} %')} | "
+                    f"{s['collisions']} ({s['runs_with_collision']}) | {s['runs_with_violation']} | "
+                    f"{f(s['min_clearance_m'])} | {f(s['median_min_clearance_m'])} | "
+                    f"{f(s['mean_time_s'], '{:.1f}')} | {fails} |")
+    return "\n".join(rows)

@@ -152,3 +152,14 @@ def test_label_votes_fade_and_specific_beats_bare_class():
         k += 1
     e = m.entries[1]
     assert e.label == "post_green" and e.safety_radius_m == 1.5
+
+
+def test_safety_class_of_detector_and_simulator_labels():
+    from seawatch.mapping.config import MapConfig, safety_class
+
+    cases = {"post_red": "post", "buoy_white": "buoy", "sphere_black": "sphere", "swimmer": "person",
+             "vessel": "boat", "boat": "boat", "sign_cross_red": "sign", "kayak": "kayak", "bottle": "obstacle"}
+    assert {label: safety_class(label) for label in cases} == cases
+    radii = MapConfig().safety_radius_m
+    # the paper's radii (WAM-V III.F): sphere 3 m, buoy 5 m, kayak 6 m
+    assert (radii["sphere"], radii["buoy"], radii["kayak"]) == (3.0, 5.0, 6.0)

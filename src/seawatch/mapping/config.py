@@ -36,13 +36,14 @@ DEFAULT_SAFETY_RADII_M: dict[str, float] = {
 
 def safety_class(label: str) -> str:
     """The safety class of a detector label or simulator type (``post_red`` -> ``post``,
-    ``buoy_white`` -> ``buoy``, ``sphere_black`` -> ``sphere``, ``swimmer`` -> ``person``).
+    ``buoy_white`` -> ``buoy``, ``sphere_black`` -> ``sphere``, ``swimmer`` -> ``person``,
+    ``vessel`` -> ``boat``).
     Anything unknown is ``obstacle``."""
     name = label.lower()
     for key in ("post", "sphere", "buoy", "kayak", "sailboat", "ship", "pillar", "sign"):
         if name.startswith(key):
             return key
-    if name.startswith("boat"):
+    if name.startswith(("boat", "vessel")):  # the camera detector's generic "vessel"
         return "boat"
     if name in ("person", "swimmer"):
         return "person"

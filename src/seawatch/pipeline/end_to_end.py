@@ -63,8 +63,8 @@ from typing import Any
 import numpy as np
 
 from seawatch.geometry.geodesy import LocalTangentPlane
-from seawatch.mapping.config import MapConfig, safety_class
 from seawatch.geometry.transforms import RigidTransform, camera_optical_from_body
+from seawatch.mapping.config import MapConfig, safety_class
 from seawatch.pipeline.bag_source import MessageStub
 from seawatch.pipeline.camera_chain import CameraChain, CameraChainOptions, CameraResult
 from seawatch.types import CameraFrame, NavState, PointCloud, RadarSweep

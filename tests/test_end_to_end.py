@@ -352,3 +352,44 @@ def test_perception_mcap_has_camera_calibration_and_class_safety_radii(intact_ru
             assert e["cylinders"][0]["size"]["x"] == pytest.approx(2 * expected)
             checked += 1
     assert checked > 0
+
+
+def test_ten_second_lidar_dropout_the_radar_carries_on_and_the_lidar_recovers(tmp_path):
+    """The issue's case at full length: the lidar silent for 10 s of a 15 s harbor run (no
+    camera, to keep the simulation short). The radar keeps reporting through the gap, the
+    summary names the lidar with its gap, and the lidar's tracker finds objects again after."""
+    from seawatch.sim.presets import build_preset
+    from seawatch.sim.recorder import build_simulators, record
+    from seawatch.sim.world import World
+
+    world = World(build_preset("harbor", 2, duration_s=15.0))
+    sims, _ = build_simulators(world)
+    sims = [s for s in sims if s.config.type != "camera"]
+    bag = tmp_path / "harbor15.mcap"
+    record(world, bag, sensors=sims, progress=False)
+
+    def edit(items):
+        t0 = _start_ns(items)
+        return [it for it in items if not (it[0] == "/lidar/points" and t0 + 3e9 <= it[1] < t0 + 13e9)]
+
+    cut = _rewrite(bag, tmp_path / "dropout10.mcap", edit)
+    result = process_bag(cut, tmp_path / "out", **LEAN)
+    s = result.summary
+    assert s["status"] == "complete" and s["errors"] == {}
+    degraded = {d["sensor"]: d for d in s["degraded_sensors"]}
+    assert set(degraded) == {"lidar", "front"}  # the camera was not simulated at all
+    assert "no message" in degraded["front"]["reason"]
+    assert 9.9 <= degraded["lidar"]["longest_gap_s"] <= 10.2
+    reports = _lines(tmp_path / "out" / "obstacles.jsonl")
+    stamps = np.array([r["stamp_ns"] for r in reports])
+    assert np.all(np.diff(stamps) == 100_000_000)  # reports every 0.1 s, through the gap too
+    t0 = stamps[0]
+    in_gap = [r for r, t in zip(reports, stamps, strict=True) if t0 + 5e9 <= t < t0 + 12e9]
+    # during the gap, obstacles are still reported, none of them from a live lidar track
+    # (a lidar track may coast for the tracker's deletion time, 8 s, but gets no update)
+    assert sum(len(r["obstacles"]) for r in in_gap) > 0
+    assert any("radar" in ob["source_tracks"] for r in in_gap for ob in r["obstacles"])
+    # after the gap the lidar tracker takes every scan again and its tracks reach the report
+    after = [r for r, t in zip(reports, stamps, strict=True) if t >= t0 + 14e9]
+    assert any("lidar" in ob["source_tracks"] for r in after for ob in r["obstacles"])
+    assert s["tracker_stats"]["lidar"]["scans"] >= s["messages"]["lidar"] - 1  # the first may precede the first fix

@@ -18,6 +18,7 @@ import pytest
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
+from seawatch.geometry.horizon import HorizonLine
 from seawatch.pipeline.end_to_end import RunOptions, process_bag
 
 DURATION_S = 3.0
@@ -262,6 +263,42 @@ def test_camera_without_horizon_is_degraded_not_crashed(tmp_path):
     assert s["detections"]["front"] == 0
     degraded = {d["sensor"]: d["reason"] for d in s["degraded_sensors"]}
     assert "front" in degraded and "3 of 3 processed frames" in degraded["front"]
+
+
+def test_camera_pointed_at_land_keeps_the_attitude_horizon_and_the_run_goes_on(tmp_path):
+    """The camera turned 90 degrees to starboard looks at the harbor's east shore (55-75 m away,
+    8-15 m high): no sea-sky line is visible, the land's skyline is ~140 px above the true
+    horizon. The chain keeps a line within the IMU prior's band (it does not jump to the
+    skyline), the run completes and every output is written."""
+    from seawatch.config import load_config
+    from seawatch.sim.presets import build_preset
+    from seawatch.sim.recorder import record
+    from seawatch.sim.world import World
+
+    base = load_config("simulated")
+    sensors = []
+    for s in base.sensors:
+        if s.type == "camera":
+            sensors.append(s.model_copy(update={"mount": s.mount.model_copy(update={"yaw_deg": -90.0})}))
+        elif s.type in ("imu", "gnss"):
+            sensors.append(s)
+    config = base.model_copy(update={"sensors": sensors})
+    bag = tmp_path / "land.mcap"
+    record(World(build_preset("harbor", 1, duration_s=1.2), config), bag, progress=False)
+    out = tmp_path / "out"
+    result = process_bag(bag, out, **{**LEAN, "report_html": True})
+    s = result.summary
+    assert s["errors"] == {} and s["status"] == "complete"
+    assert s["camera"]["front"]["processed"] == 3
+    assert (out / "report.html").stat().st_size > 10_000
+    assert len(_lines(out / "obstacles.jsonl")) == result.reports > 0
+    uc = 639.5
+    for frame in result.record.samples:
+        assert frame.horizon is not None and frame.truth_horizon is not None
+        v_est = HorizonLine(*frame.horizon).v_at(uc)
+        v_true = HorizonLine(*frame.truth_horizon).v_at(uc)
+        # the prior's 3-sigma band is ~25 px here (0.5 deg attitude sigma); the skyline is ~140 px off
+        assert abs(v_est - v_true) < 30.0
 
 
 def test_cli_run_reports_bad_input(tmp_path):

@@ -236,23 +236,25 @@ def test_truncated_bag_keeps_what_was_read(harbor_bag, intact_run, tmp_path):
     assert json.loads((tmp_path / "out" / "summary.json").read_text())["truncated"] is True
 
 
-def test_camera_without_horizon_is_degraded_not_crashed(tmp_path):
-    """A camera pitched 40 degrees up sees only sky: no horizon in view, no detections."""
+def _camera_only_harbor(path, **mount):
+    """1.2 s of harbor with only the camera (its mount changed by ``mount``, e.g. ``pitch_deg``),
+    the IMU and the GNSS of the ``simulated`` platform."""
     from seawatch.config import load_config
     from seawatch.sim.presets import build_preset
     from seawatch.sim.recorder import record
     from seawatch.sim.world import World
 
     base = load_config("simulated")
-    sensors = []
-    for s in base.sensors:
-        if s.type == "camera":
-            sensors.append(s.model_copy(update={"mount": s.mount.model_copy(update={"pitch_deg": -40.0})}))
-        elif s.type in ("imu", "gnss"):
-            sensors.append(s)
-    config = base.model_copy(update={"sensors": sensors})
-    bag = tmp_path / "sky.mcap"
-    record(World(build_preset("harbor", 1, duration_s=1.2), config), bag, progress=False)
+    sensors = [s.model_copy(update={"mount": s.mount.model_copy(update=mount)}) if s.type == "camera" else s
+               for s in base.sensors if s.type in ("camera", "imu", "gnss")]
+    record(World(build_preset("harbor", 1, duration_s=1.2), base.model_copy(update={"sensors": sensors})),
+           path, progress=False)
+    return path
+
+
+def test_camera_without_horizon_is_degraded_not_crashed(tmp_path):
+    """A camera pitched 40 degrees up sees only sky: no horizon in view, no detections."""
+    bag = _camera_only_harbor(tmp_path / "sky.mcap", pitch_deg=-40.0)
     result = process_bag(bag, tmp_path / "out", **LEAN)
     s = result.summary
     assert s["errors"] == {}
@@ -270,21 +272,7 @@ def test_camera_pointed_at_land_keeps_the_attitude_horizon_and_the_run_goes_on(t
     8-15 m high): no sea-sky line is visible, the land's skyline is ~140 px above the true
     horizon. The chain keeps a line within the IMU prior's band (it does not jump to the
     skyline), the run completes and every output is written."""
-    from seawatch.config import load_config
-    from seawatch.sim.presets import build_preset
-    from seawatch.sim.recorder import record
-    from seawatch.sim.world import World
-
-    base = load_config("simulated")
-    sensors = []
-    for s in base.sensors:
-        if s.type == "camera":
-            sensors.append(s.model_copy(update={"mount": s.mount.model_copy(update={"yaw_deg": -90.0})}))
-        elif s.type in ("imu", "gnss"):
-            sensors.append(s)
-    config = base.model_copy(update={"sensors": sensors})
-    bag = tmp_path / "land.mcap"
-    record(World(build_preset("harbor", 1, duration_s=1.2), config), bag, progress=False)
+    bag = _camera_only_harbor(tmp_path / "land.mcap", yaw_deg=-90.0)
     out = tmp_path / "out"
     result = process_bag(bag, out, **{**LEAN, "report_html": True})
     s = result.summary

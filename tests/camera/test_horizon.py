@@ -152,3 +152,38 @@ def test_temporal_filter_rejects_outlier():
     for _ in range(4):
         out = f.update(jump)
     assert abs(out.line.v_at(159.5) - 180.0) < 1e-6  # restarted after repeated outliers
+
+
+def test_gradient_does_not_trust_an_unsupported_line_in_fog():
+    """In fog (obstacle-field, seed 1) no sea-sky edge is visible and the gradient method's
+    RANSAC line lands 150-190 px below the true horizon, on columns with almost no edge along
+    it at full resolution. Its confidence (inlier fraction x sqrt(edge support)) must stay
+    below the detector's trust threshold (0.3), so WAM-V eq. 32 does not drop boxes with it;
+    the same frame in sunny weather gives the true line with a high confidence."""
+    from seawatch.camera.horizon import detect_horizon
+    from seawatch.geometry.horizon import HorizonLine
+    from seawatch.sim.camera import CameraSimulator
+    from seawatch.sim.presets import build_preset
+    from seawatch.sim.world import World
+
+    scenario = build_preset("obstacle-field", 1, duration_s=10.0)
+    results = {}
+    for weather in ("fog", "sunny"):
+        sc = scenario.model_copy(update={"conditions": scenario.conditions.model_copy(update={"weather": weather})})
+        world = World(sc)
+        sim = CameraSimulator(world, world.config.sensors_of_type("camera")[0])
+        for t in (5.0, 9.0, 9.5):
+            image, truth = sim.render(t)
+            line = HorizonLine(truth["horizon"]["line"]["theta"], truth["horizon"]["line"]["rho"])
+            est = detect_horizon(image, method="gradient")
+            results[weather, t] = (abs(est.line.v_at(640.0) - line.v_at(640.0)), est.confidence,
+                                   est.info["inlier_fraction"])
+    # at 9.5 s RANSAC alone finds most columns on the wrong line (the former confidence,
+    # inlier fraction x (0.5 + 0.5 support), gave it ~0.34: trusted)
+    assert results["fog", 9.5][2] > 0.5
+    for t in (5.0, 9.0, 9.5):
+        err, conf, _ = results["fog", t]
+        assert err > 50.0  # the hard case: the line is wrong
+        assert conf < 0.3
+        err, conf, _ = results["sunny", t]
+        assert err < 2.0 and conf > 0.6

@@ -7,7 +7,7 @@ with stronger gradients than the horizon become outliers, which RANSAC rejects w
 minority of the columns. Optionally refined at full resolution (:func:`refine_line`).
 
 Inputs: grayscale uint8 image. Output: :class:`HorizonEstimate` (confidence: inlier fraction
-times the refined edge support).
+times the square root of the refined edge support).
 """
 
 from __future__ import annotations
@@ -64,5 +64,9 @@ def detect_gradient(gray: np.ndarray, max_width: int = 320, blur_sigma_px: float
     conf = frac
     if refine:
         full, support = refine_line(gray, full, band_px=2.0 * max(s, sv) + 2.0)
-        conf = frac * (0.5 + 0.5 * support)
+        # sqrt: a clear line (support ~0.9) keeps ~all of its inlier fraction, while a line with
+        # hardly any edge along it at full resolution (support ~0.1: a fog bank's or a row of
+        # buoys' columns that RANSAC happened to align) is no longer trusted for half of it
+        # (the former 0.5 + 0.5 * support gave it 0.55 of its inlier fraction)
+        conf = frac * float(np.sqrt(max(support, 0.0)))
     return HorizonEstimate(full, conf, "gradient", {"inlier_fraction": frac})

@@ -74,6 +74,14 @@ def _start_ns(items):
     return min(t for _, t, _ in items)
 
 
+def _drop(topic, start_s, end_s):
+    """A ``_rewrite`` edit that removes ``topic``'s messages from ``start_s`` to ``end_s`` after the first message."""
+    def edit(items):
+        t0 = _start_ns(items)
+        return [it for it in items if not (it[0] == topic and t0 + start_s * 1e9 <= it[1] < t0 + end_s * 1e9)]
+    return edit
+
+
 def _lines(path):
     return [json.loads(line) for line in path.read_text().splitlines()]
 
@@ -155,11 +163,7 @@ def test_worker_processes_do_not_change_the_result(harbor_bag, intact_run, tmp_p
 
 def test_sensor_dropout_is_reported_and_the_others_carry_on(harbor_bag, intact_run, tmp_path):
     """The lidar is silent from 0.8 s to 2.6 s (scaled-down version of the issue's 10 s)."""
-    def edit(items):
-        t0 = _start_ns(items)
-        return [it for it in items if not (it[0] == "/lidar/points" and t0 + 0.8e9 <= it[1] < t0 + 2.6e9)]
-
-    bag = _rewrite(harbor_bag, tmp_path / "dropout.mcap", edit)
+    bag = _rewrite(harbor_bag, tmp_path / "dropout.mcap", _drop("/lidar/points", 0.8, 2.6))
     result = process_bag(bag, tmp_path / "out", **LEAN)
     s = result.summary
     assert s["errors"] == {} and s["status"] == "complete"
@@ -393,11 +397,7 @@ def test_ten_second_lidar_dropout_the_radar_carries_on_and_the_lidar_recovers(tm
     bag = tmp_path / "harbor15.mcap"
     record(world, bag, sensors=sims, progress=False)
 
-    def edit(items):
-        t0 = _start_ns(items)
-        return [it for it in items if not (it[0] == "/lidar/points" and t0 + 3e9 <= it[1] < t0 + 13e9)]
-
-    cut = _rewrite(bag, tmp_path / "dropout10.mcap", edit)
+    cut = _rewrite(bag, tmp_path / "dropout10.mcap", _drop("/lidar/points", 3.0, 13.0))
     result = process_bag(cut, tmp_path / "out", **LEAN)
     s = result.summary
     assert s["status"] == "complete" and s["errors"] == {}

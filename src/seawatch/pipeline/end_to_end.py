@@ -217,7 +217,7 @@ class _EndToEnd:
 
     def __init__(self, bag: Path, out_dir: Path | None, config, options: RunOptions, topic_map):
         from seawatch.eval.metrics import TrackScorer
-        from seawatch.io.bag import BagError, BagReader, config_from_bag, scenario_from_bag
+        from seawatch.io.bag import BagError, BagReader
         from seawatch.pointcloud import ChartMask, LidarObstacleDetector, RadarObstacleDetector
         from seawatch.pointcloud.config import LidarProcessingConfig, RadarProcessingConfig
         from seawatch.tracking.config import FusionConfig, SensorModelConfig, TrackerConfig
@@ -227,22 +227,28 @@ class _EndToEnd:
         self.bag = Path(bag)
         self.options = options
         self.wall_start = time.perf_counter()
-        if config is None:
-            try:
-                config = config_from_bag(self.bag)
-            except BagError as exc:
+        # one pass over the start of the file for the embedded scenario (the chart) and, when
+        # none is given, the platform config; a real recording has neither: no chart then
+        scenario = embedded_config = None
+        try:
+            self.reader = BagReader(self.bag, config, topic_map, truth=False)
+            scenario, embedded_config = self.reader.read_embedded()
+        except BagError as exc:
+            if config is None:
                 raise ValueError(f"{exc}; pass the platform config with --config") from None
+            if not hasattr(self, "reader"):  # not a bag at all
+                raise
+        if config is None:
+            if embedded_config is None:
+                raise ValueError(f"{self.bag}: holds no seawatch platform config; pass the platform config with --config")
+            config = embedded_config
         self.config = config
         self.topic_map = topic_map
-        self.reader = BagReader(self.bag, config, topic_map)  # for the embedded scenario only
         self.plane = LocalTangentPlane(config.origin.latitude_deg, config.origin.longitude_deg,
                                        config.origin.altitude_m)
         self.mounts = {s.name: RigidTransform.from_euler_rpy(*s.mount.rpy, translation=s.mount.translation)
                        for s in config.sensors}
-        try:
-            self.scenario = scenario_from_bag(self.bag)
-        except BagError:  # a real recording has no scenario: no chart then
-            self.scenario = None
+        self.scenario = scenario
         self.land = [np.asarray(land.polygon, float) for land in self.scenario.land] if self.scenario else []
         self.detectors: dict[str, Any] = {}
         models: dict[str, SensorModelConfig] = {}
@@ -414,12 +420,7 @@ class _EndToEnd:
 
         self.cpu_start = (time.process_time(), resource.getrusage(resource.RUSAGE_CHILDREN))
         self._open_outputs()
-        total = None
-        try:
-            scenario, _ = self.reader.read_embedded()
-            total = float(scenario.duration_s) if scenario is not None else None
-        except Exception:  # noqa: BLE001 - the main iteration reports a damaged file itself
-            total = None
+        total = float(self.scenario.duration_s) if self.scenario is not None else None
         if total and self.options.samples:
             n = int(self.options.samples)
             # the first processed frame at or after i / n of the run (i = 0..n-1): every target

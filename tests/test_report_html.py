@@ -125,7 +125,8 @@ def test_report_is_self_contained_and_tables_hold_the_numbers(tmp_path):
     # text from the record is escaped, never markup
     assert "<test>" not in text and "Harbor &lt;test&gt; &amp; run" in text
     assert "boat&lt;script&gt;" in text and "a &lt;b&gt;bold&lt;/b&gt; &amp; note" in text
-    assert "b" not in [t for t in page.tags if t == "script"]
+    # the record's "<script>" stayed text: the page has no script element at all
+    assert "script" not in page.tags
     joined = "".join(page.text)
     assert "degraded sensor radar" in joined and "silent for 10.0 s" in joined
     assert "corrupt JPEG <skipped>" in joined  # escaped in the file, plain text once parsed

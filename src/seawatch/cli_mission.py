@@ -24,12 +24,12 @@ def mission(
     json_path: Path | None = typer.Option(None, "--json", help="write the summary as JSON here ('-': stdout)"),
 ) -> None:
     """Run a mission in closed loop; print success rate, collisions, violations, clearance, time."""
-    from seawatch.sim.closed_loop import MISSIONS, run_many, summary_json
+    from seawatch.sim.closed_loop import check_mission_args, run_many, summary_json
 
-    if name not in MISSIONS:
-        raise typer.BadParameter(f"unknown mission {name!r}; available: {', '.join(MISSIONS)}")
-    if perception not in ("truth", "pipeline"):
-        raise typer.BadParameter("--perception: truth or pipeline")
+    try:
+        check_mission_args(name, perception)
+    except ValueError as exc:
+        raise typer.BadParameter(str(exc)) from None
     quiet = json_path is not None and str(json_path) == "-"
 
     def progress(o):

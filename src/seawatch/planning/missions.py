@@ -105,6 +105,16 @@ def _kept(old: PlanResult, rest: np.ndarray) -> PlanResult:
     return dataclasses.replace(old, status="kept", path=rest, raw_cells=None)
 
 
+def _project(path: np.ndarray, pos: np.ndarray):
+    """Nearest point of polyline ``path`` to ``pos``: ``(segment index i, fraction s of every
+    segment, projections onto every segment, segment lengths)``, ``proj[i]`` the nearest."""
+    seg = np.diff(path, axis=0)
+    lengths = np.maximum(np.hypot(seg[:, 0], seg[:, 1]), 1e-9)
+    s = np.clip(np.sum((pos - path[:-1]) * seg, axis=1) / lengths**2, 0.0, 1.0)
+    proj = path[:-1] + s[:, None] * seg
+    return int(np.argmin(np.hypot(*(proj - pos).T))), s, proj, lengths
+
+
 class Navigator:
     """Plan to a goal on the map and steer along the plan (see the module docstring)."""
 
@@ -205,22 +215,16 @@ class Navigator:
         if (old is None or not old.ok or not plan.ok or len(old.path) < 2 or self.scale != 1.0
                 or float(np.hypot(*(old.path[-1] - plan.path[-1]))) > 1.0):
             return plan
-        path = old.path
-        seg = np.diff(path, axis=0)
-        lengths = np.maximum(np.hypot(seg[:, 0], seg[:, 1]), 1e-9)
-        s = np.clip(np.sum((pos - path[:-1]) * seg, axis=1) / lengths**2, 0.0, 1.0)
-        proj = path[:-1] + s[:, None] * seg
-        i = int(np.argmin(np.hypot(*(proj - pos).T)))
+        i, _, proj, _ = _project(old.path, pos)
         if float(np.hypot(*(proj[i] - pos))) > 2.0:
             return plan
-        rest = np.vstack([pos, path[i + 1:]])
+        rest = np.vstack([pos, old.path[i + 1:]])
         if not all(segment_free(grid, a, b) for a, b in zip(rest[:-1], rest[1:], strict=True)):
             return plan
-        rest_len = float(np.sum(np.hypot(*np.diff(rest, axis=0).T)))
-        new_len = float(np.sum(np.hypot(*np.diff(plan.path, axis=0).T)))
-        if new_len < (1.0 - self.keep_gain) * rest_len:
+        kept = _kept(old, rest)
+        if plan.length_m < (1.0 - self.keep_gain) * kept.length_m:
             return plan
-        return _kept(old, rest)
+        return kept
 
     def _obstacle_guard(self, pos: np.ndarray, heading: float, speed: float, xy: np.ndarray,
                         radii: np.ndarray, yaw: float | None = None) -> tuple[float, float, str]:
@@ -276,13 +280,8 @@ class Navigator:
         path = self.plan.path
         if len(path) < 2:
             return path[-1]
+        i, s, _, lengths = _project(path, pos)
         seg = np.diff(path, axis=0)
-        lengths = np.maximum(np.hypot(seg[:, 0], seg[:, 1]), 1e-9)
-        rel = pos - path[:-1]
-        s = np.clip(np.sum(rel * seg, axis=1) / lengths**2, 0.0, 1.0)
-        proj = path[:-1] + s[:, None] * seg
-        d = np.hypot(*(proj - pos).T)
-        i = int(np.argmin(d))
         cum = np.concatenate([[0.0], np.cumsum(lengths)])
         target_s = cum[i] + s[i] * lengths[i] + self.lookahead_m
         if target_s >= cum[-1]:

@@ -265,10 +265,7 @@ def run_mission(mission: str, seed: int, perception: str = "truth", max_time_s: 
     from seawatch.sim.presets import build_preset
     from seawatch.sim.world import World
 
-    if mission not in MISSIONS:
-        raise ValueError(f"unknown mission {mission!r}; available: {', '.join(MISSIONS)}")
-    if perception not in ("truth", "pipeline"):
-        raise ValueError(f"perception: expected 'truth' or 'pipeline', got {perception!r}")
+    check_mission_args(mission, perception)
     wall0 = time.perf_counter()
     max_time_s = _MAX_TIME_S[mission] if max_time_s is None else max_time_s
     scenario = build_preset(mission, seed, duration_s=max_time_s + 2.0)
@@ -392,6 +389,14 @@ def _score(mission, seed, perception, world, scenario, traj, finished_t, half_be
                           min_clear, traj, objects)
 
 
+def check_mission_args(mission: str, perception: str) -> None:
+    """ValueError naming the problem when ``mission`` or ``perception`` is unknown."""
+    if mission not in MISSIONS:
+        raise ValueError(f"unknown mission {mission!r}; available: {', '.join(MISSIONS)}")
+    if perception not in ("truth", "pipeline"):
+        raise ValueError(f"perception: expected 'truth' or 'pipeline', got {perception!r}")
+
+
 def _run_one(args) -> MissionOutcome:
     mission, seed, perception = args
     return run_mission(mission, int(seed), perception)
@@ -402,10 +407,7 @@ def run_many(mission: str, seeds, perception: str = "truth", progress=None, jobs
 
     ``jobs`` > 1 runs the seeds in that many worker processes (``multiprocessing``, spawn);
     the outcomes are the same as with one process (every run is seeded by its own seed)."""
-    if mission not in MISSIONS:
-        raise ValueError(f"unknown mission {mission!r}; available: {', '.join(MISSIONS)}")
-    if perception not in ("truth", "pipeline"):
-        raise ValueError(f"perception: expected 'truth' or 'pipeline', got {perception!r}")
+    check_mission_args(mission, perception)
     jobs = int(jobs)
     if jobs < 1:
         raise ValueError(f"jobs: expected >= 1, got {jobs}")

@@ -67,6 +67,7 @@ from seawatch.geometry.transforms import RigidTransform, camera_optical_from_bod
 from seawatch.mapping.config import MapConfig, safety_class
 from seawatch.pipeline.bag_source import MessageStub
 from seawatch.pipeline.camera_chain import CameraChain, CameraChainOptions, CameraResult
+from seawatch.tracking.models import wrap_angle
 from seawatch.types import CameraFrame, NavState, PointCloud, RadarSweep
 
 __all__ = ["FUSION_PERIOD_NS", "SCORING_RANGE_M", "RunOptions", "RunResult", "process_bag"]
@@ -162,10 +163,6 @@ def _pose_from_nav(nav: NavState, plane: LocalTangentPlane) -> RigidTransform:
     return RigidTransform.from_euler_rpy(nav.roll, nav.pitch, nav.yaw, translation=(float(e), float(n), float(u)))
 
 
-def _wrap(a):
-    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
-
-
 class _Progress:
     """A rich progress bar on stderr in stream seconds, with the real-time factor."""
 
@@ -243,6 +240,7 @@ class _EndToEnd:
                 raise ValueError(f"{self.bag}: holds no seawatch platform config; pass the platform config with --config")
             config = embedded_config
         self.config = config
+        self.sensor_types = {s.name: s.type for s in config.sensors}
         self.topic_map = topic_map
         self.plane = LocalTangentPlane(config.origin.latitude_deg, config.origin.longitude_deg,
                                        config.origin.altitude_m)
@@ -311,7 +309,6 @@ class _EndToEnd:
         # frames before the first fix wait for it when the platform has a GNSS receiver
         self.expect_nav = bool(config.sensors_of_type("gnss"))
         self.pose: RigidTransform | None = None
-        self.poses: deque = deque(maxlen=64)  # (stamp, world_from_base)
         self.truth_times = self.reports = 0
         self.first_stamp: int | None = None
         self.stream_stamp: int | None = None
@@ -322,7 +319,6 @@ class _EndToEnd:
         self.camera_eval: dict[tuple[str, int], dict] = {}  # (sensor, stamp) -> dets / truth / horizon
         self.cloud_eval: dict[str, dict] = {}  # sensor -> {stamp: (dets, object_ids)}
         self.cloud_counts: dict[str, dict] = defaultdict(dict)
-        self.cloud_frames: Counter = Counter()
         self.recent_lidar: deque = deque(maxlen=8)  # (stamp, xyz in the lidar frame, lidar name)
         self.last_mcap_cloud: dict[str, int] = {}
         self.mcap_calibrated: set[str] = set()
@@ -512,7 +508,6 @@ class _EndToEnd:
     def _nav(self, nav: NavState) -> None:
         self.nav = nav
         self.pose = _pose_from_nav(nav, self.plane)
-        self.poses.append((nav.stamp_ns, self.pose))
         e, n = float(self.pose.translation[0]), float(self.pose.translation[1])
         if nav.stamp_ns >= self.next_history.get("ownship", 0):
             self.next_history["ownship"] = nav.stamp_ns + self.history_ns
@@ -520,11 +515,6 @@ class _EndToEnd:
         if self.mcap is not None:
             self._mcap("pose", nav.stamp_ns, self.pose.translation, self.pose.rotation.as_quat())
             self._mcap("location", nav.stamp_ns, nav.latitude_deg, nav.longitude_deg, nav.altitude_m)
-
-    def _pose_at(self, stamp: int) -> RigidTransform | None:
-        if not self.poses:
-            return None
-        return min(self.poses, key=lambda p: abs(p[0] - stamp))[1]
 
     # -- camera --------------------------------------------------------------------------------
     def _camera(self, frame: CameraFrame) -> None:
@@ -626,7 +616,7 @@ class _EndToEnd:
         yaw = item.nav.yaw
         if dets:
             z = np.array([[yaw + d.bearing, d.range_m] for d in dets])
-            z[:, 0] = _wrap(z[:, 0])
+            z[:, 0] = wrap_angle(z[:, 0])
             R = np.array([np.diag([d.bearing_sigma ** 2, d.range_sigma_m ** 2]) for d in dets])
             scan = Scan(item.stamp_ns, sensor, z, R, origin=base, labels=[d.label for d in dets],
                         scores=np.array([d.score for d in dets]))
@@ -686,7 +676,7 @@ class _EndToEnd:
 
         sensor = message.sensor
         detector = self.detectors[sensor]
-        is_marine_radar = self.config.sensor(sensor).type == "marine_radar"
+        is_marine_radar = self.sensor_types[sensor] == "marine_radar"
         if isinstance(message, PointCloud) and is_marine_radar:
             self._mcap_cloud(message)
             return  # a radar's derived cloud duplicates its sweep
@@ -699,7 +689,7 @@ class _EndToEnd:
         if isinstance(message, PointCloud):
             self._mcap_cloud(message)
             self._cloud_eval(sensor, message, dets)
-            if self.config.sensor(sensor).type == "lidar":
+            if self.sensor_types[sensor] == "lidar":
                 xyz = np.asarray(message.xyz, np.float64)
                 if len(xyz) > 6000:
                     xyz = xyz[:: int(math.ceil(len(xyz) / 6000))]
@@ -744,7 +734,6 @@ class _EndToEnd:
             return
         dets, ids = item
         evaluate_frame(dets, truth.data.get("objects", []), self.cloud_counts[sensor], self._bands(sensor), ids)
-        self.cloud_frames[sensor] += 1
 
     def _bands(self, sensor: str):
         max_range = float(getattr(self.config.sensor(sensor), "max_range_m", 100.0))
@@ -758,10 +747,8 @@ class _EndToEnd:
             if sensor == "world":
                 self._world_truth(message)
                 return
-            kind = None
-            try:
-                kind = self.config.sensor(sensor).type
-            except KeyError:
+            kind = self.sensor_types.get(sensor)
+            if kind is None:
                 return
             if kind == "camera":
                 self.recent_truth[(sensor, "camera")] = message
@@ -860,12 +847,11 @@ class _EndToEnd:
                                 f"gave no detections: {top}"})
         return out
 
-    def _evaluation(self) -> dict[str, list[dict]]:
+    def _evaluation(self, scores: dict[str, dict]) -> dict[str, list[dict]]:
         tables: dict[str, list[dict]] = {}
-        if self.truth_times:
+        if scores:
             rows = []
-            for name, scorer in self.scorers.items():
-                s = scorer.summary()
+            for name, s in scores.items():
                 rows.append({"sensor": name, "GOSPA m": s["gospa_mean"], "localisation": s["gospa_localisation"],
                              "missed": s["gospa_missed"], "false": s["gospa_false"], "coverage": s["coverage"],
                              "track breaks": s["track_breaks"], "id switches": s["id_switches"],
@@ -943,8 +929,8 @@ class _EndToEnd:
         stream_s = ((self.stream_stamp or 0) - (self.first_stamp or 0)) * 1e-9
         reader = self._source if getattr(self, "_source", None) is not None else self.reader
         degraded = self._degraded()
-        evaluation = self._evaluation()
         scores = {n: s.summary() for n, s in self.scorers.items()} if self.truth_times else {}
+        evaluation = self._evaluation(scores)
         for s in scores.values():
             s.pop("per_target", None)
         camera = {}

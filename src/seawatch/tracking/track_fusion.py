@@ -123,6 +123,8 @@ class TrackFusion:
         self._gate = chi2_gate_threshold(self.config.gate_probability, 2)
         p0 = self.config.prior_existence_probability
         self._prior_llr = float(np.log(p0 / (1.0 - p0)))
+        p = self.config.report_probability
+        self._report_llr = float(np.log(p / (1.0 - p)))
 
     def _initiating(self, sensor: str) -> bool:
         if self.config.initiating_sensors is not None:
@@ -182,8 +184,9 @@ class TrackFusion:
                     self.obstacles.append(ob)
         if self.config.merge_distance_m > 0:
             self._merge(stamp_ns, live)
-        for ob in self.obstacles:
-            self._accumulate(ob, live)
+        if self.config.confirmation == "evidence":  # the evidence serves only that rule
+            for ob in self.obstacles:
+                self._accumulate(ob, live)
         return self.reported()
 
     def _live(self, t, stamp_ns: int) -> bool:
@@ -266,9 +269,7 @@ class TrackFusion:
 
     def reported(self) -> list[FusedObstacle]:
         if self.config.confirmation == "evidence":
-            p = self.config.report_probability
-            threshold = np.log(p / (1.0 - p))
-            return [ob for ob in self.obstacles if ob.evidence >= threshold]
+            return [ob for ob in self.obstacles if ob.evidence >= self._report_llr]
         trusted = set(self.config.trusted_sensors)
         return [
             ob

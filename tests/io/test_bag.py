@@ -390,3 +390,27 @@ def test_truth_filter_parses_only_the_named_streams(recording):
     assert [_key(m) for m in BagReader(path, truth=False)] == data_all
     with pytest.raises(TypeError, match="truth"):
         BagReader(path, truth="world")
+
+
+@pytest.mark.parametrize(("offset_s", "found"), [(0.0, True), (1.5, True), (3.0, False)])
+def test_embedded_scenario_is_looked_for_in_the_first_seconds_only(tmp_path, offset_s, found):
+    """``read_embedded`` stops EMBEDDED_WINDOW_NS (2 s) of log time after the first message: the
+    simulator stamps ``/sim/scenario`` with the first stamp, and a real recording, which has
+    none, is not read to its end for it."""
+    from seawatch.config import load_config
+    from seawatch.io.bag import EMBEDDED_WINDOW_NS
+
+    assert EMBEDDED_WINDOW_NS == 2_000_000_000
+    wamv = load_config("wamv")
+    text = json.dumps({"scenario_yaml": None, "platform_config": wamv.model_dump(mode="json")})
+    imu = ImuSample(0, "imu", "imu_link", [0, 0, 0, 1.0], [0.0, 0.0, 0.0], [0, 0, 9.81])
+    t0 = 1_000_000_000
+    records = [("/imu/data", "sensor_msgs/msg/Imu", rosmsgs.imu_to_ros(imu), t0 + k * 500_000_000) for k in range(10)]
+    records.append(("/sim/scenario", "std_msgs/msg/String", rosmsgs.string_to_ros(text), t0 + int(offset_s * 1e9)))
+    records.sort(key=lambda r: r[3])
+    path = tmp_path / "late_scenario.mcap"
+    _write_foreign(path, records)
+    _, config = BagReader(path).read_embedded()
+    assert (config is not None) == found
+    if found:
+        assert config.model_dump() == wamv.model_dump()

@@ -114,6 +114,9 @@ __all__ = [
 #: name of the MCAP metadata record that holds the scenario and the platform config
 METADATA_NAME = "seawatch"
 SCENARIO_TOPIC = "/sim/scenario"
+#: how far past the first message :meth:`BagReader.read_embedded` looks for ``/sim/scenario``
+#: (it is stamped with the first stamp; the recorder reorders within 0.5 s)
+EMBEDDED_WINDOW_NS = 2_000_000_000
 TF_TOPIC = "/tf"
 TF_STATIC_TOPIC = "/tf_static"
 TRUTH_PREFIX = "/truth/"
@@ -651,13 +654,23 @@ class BagReader:
         self.stats["unknown_topics"].sort()
 
     def read_embedded(self) -> tuple[Scenario | None, SeawatchConfig | None]:
-        """Read only as far as needed to find the embedded scenario and platform config."""
+        """Read only as far as needed to find the embedded scenario and platform config.
+
+        The simulator writes them in a metadata record before any message and in the latched
+        ``/sim/scenario`` message at the first stamp, so the search ends ``EMBEDDED_WINDOW_NS``
+        of log time after the first message: a real recording is not read to its end for
+        what it does not hold."""
         self._reset()
+        first = None
         with closing(self._events()) as events:
             for event in events:
                 if event[0] == "meta":
                     self._metadata(event[1], event[2])
-                elif event[1] == SCENARIO_TOPIC and event[2] == _STRING:
+                    continue
+                first = event[3] if first is None else first
+                if event[3] - first > EMBEDDED_WINDOW_NS:
+                    break
+                if event[1] == SCENARIO_TOPIC and event[2] == _STRING:
                     try:
                         self._scenario_message(event[4]().data)
                     except Exception as exc:  # noqa: BLE001 - damaged message: keep looking

@@ -120,7 +120,11 @@ def _per_obstacle_reference(ob, own, own_v, plane):
     from seawatch.geometry.geodesy import yaw_enu_to_bearing
 
     rel = ob.position - own
-    cpa, tcpa = cpa_tcpa(rel, ob.velocity - own_v)
+    # the scalar CPA formula
+    p, v = rel[:2], (ob.velocity - own_v)[:2]
+    vv = float(v @ v)
+    tcpa = 0.0 if vv < 1e-12 else max(0.0, -float(p @ v) / vv)
+    cpa = float(np.linalg.norm(p + v * tcpa))
     lat, lon = ob.latitude_deg, ob.longitude_deg
     if lat is None or lon is None:
         lat, lon, _ = plane.enu_to_geodetic(*ob.position)

@@ -51,11 +51,10 @@ REPORT_VERSION = 1
 
 def cpa_tcpa(rel_position, rel_velocity) -> tuple[float, float]:
     """Closest point of approach (m) and time to it (s, >= 0) for straight-line relative motion."""
-    p = np.asarray(rel_position, dtype=np.float64)[:2]
-    v = np.asarray(rel_velocity, dtype=np.float64)[:2]
-    vv = float(v @ v)
-    t = 0.0 if vv < 1e-12 else max(0.0, -float(p @ v) / vv)
-    return float(np.linalg.norm(p + v * t)), t
+    p = np.asarray(rel_position, dtype=np.float64)[:2].reshape(1, 2)
+    v = np.asarray(rel_velocity, dtype=np.float64)[:2].reshape(1, 2)
+    cpa, t = _cpa_tcpa_rows(p, v)
+    return float(cpa[0]), float(t[0])
 
 
 def _finite_list(a):
@@ -71,13 +70,13 @@ def _finite_rows(rows: np.ndarray) -> list[list[float | None]]:
 
 
 def _cpa_tcpa_rows(rel_position: np.ndarray, rel_velocity: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`cpa_tcpa` of each row (N x >= 2 arrays), with the same floating-point operations."""
+    """CPA (m) and TCPA (s, >= 0) of each row (N x >= 2 relative positions and velocities)."""
     p, v = rel_position[:, :2], rel_velocity[:, :2]
     vv = v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1]
     moving = ~(vv < 1e-12)
     with np.errstate(divide="ignore", invalid="ignore"):
         t = -(p[:, 0] * v[:, 0] + p[:, 1] * v[:, 1]) / np.where(moving, vv, 1.0)
-    t = np.where(moving & (t > 0.0), t, 0.0)  # max(0, t) as the scalar version: -0.0 and NaN -> 0.0
+    t = np.where(moving & (t > 0.0), t, 0.0)  # max(0, t), with -0.0 and NaN -> 0.0
     closest = p + v * t[:, None]
     return np.sqrt(closest[:, 0] * closest[:, 0] + closest[:, 1] * closest[:, 1]), t
 
@@ -94,7 +93,8 @@ def obstacle_report(
 
     Vectorised over the obstacles (one PROJ call for all positions, NumPy for CPA, bearings
     and speeds) with the same floating-point operations as the per-obstacle formulas, so the
-    numbers are bit-identical to :func:`cpa_tcpa` and ``plane.enu_to_geodetic`` per obstacle.
+    numbers are bit-identical to the scalar CPA formula and ``plane.enu_to_geodetic`` per
+    obstacle (tested).
     """
     own = np.asarray(ownship_position, dtype=np.float64)
     own_v = np.asarray(ownship_velocity, dtype=np.float64)

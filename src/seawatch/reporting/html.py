@@ -189,11 +189,15 @@ def _data_uri(rgb: np.ndarray, fmt: str = "jpeg", quality: int = 88) -> str:
         mime = "image/png"
     if not ok:
         raise ValueError(f"cannot encode a picture of shape {rgb.shape}")
-    return f"data:{mime};base64," + base64.b64encode(buf.tobytes()).decode("ascii")
+    return _uri(buf.tobytes(), mime)
+
+
+def _uri(data: bytes, mime: str = "image/png") -> str:
+    return f"data:{mime};base64," + base64.b64encode(data).decode("ascii")
 
 
 def _png_uri(png: bytes) -> str:
-    return "data:image/png;base64," + base64.b64encode(png).decode("ascii")
+    return _uri(png, "image/png")
 
 
 # --- plots (matplotlib, Agg) -------------------------------------------------------------------

@@ -291,18 +291,23 @@ class _ModeEvaluator:
         truths = _truths(truth)
         width = image.shape[1]
         out = {}
+        shared = None  # (line, sigma) of the image pass, for the water pass: one horizon search
         if "eq32" in modes or "no_eq32" in modes:
             boxes = self.image(image, horizon_prior=prior)
             hz = self.image.last_horizon
-            info = {"horizon_error_px": _horizon_error_px(hz, truth, width),
-                    "horizon_sigma_px": self.image.last_horizon_sigma_px}
+            if hz is not None and self.water is not self.image:
+                shared = (hz, self.image.last_horizon_sigma_px)
+            info = {"horizon_error_px": _horizon_error_px(hz, truth, width)}
             if "no_eq32" in modes:
                 out["no_eq32"] = {"detections": _ranged(boxes, self.ranger, hz), "truth": truths, **info}
             if "eq32" in modes:
                 kept = sea_sky_filter(boxes, hz, self.image.eq32_margin_px())
                 out["eq32"] = {"detections": _ranged(kept, self.ranger, hz), "truth": truths, **info}
         if "water_search" in modes:
-            boxes = self.water(image, horizon_prior=prior)
+            if shared is not None:
+                boxes = self.water(image, shared[0], horizon_sigma_px=shared[1])
+            else:
+                boxes = self.water(image, horizon_prior=prior)
             hz = self.water.last_horizon
             out["water_search"] = {"detections": _ranged(boxes, self.ranger, hz), "truth": truths,
                                    "horizon_error_px": _horizon_error_px(hz, truth, width)}

@@ -180,9 +180,9 @@ def _child_main(argv) -> None:
     """Reader process (``python -m seawatch.pipeline.bag_source ARGS_JSON``): length-prefixed
     pickles on stdout, batches of slimmed messages, then ``("end", stats, warnings, error)``."""
     import json
-    import pickle
-    import struct
     import sys
+
+    from seawatch.pipeline._pipe import write_item
 
     warnings.simplefilter("ignore")  # collected in reader.warnings and re-issued by the parent
     from seawatch.config import parse_config
@@ -191,9 +191,7 @@ def _child_main(argv) -> None:
     out = sys.stdout.buffer
 
     def send(item) -> None:
-        data = pickle.dumps(item, protocol=pickle.HIGHEST_PROTOCOL)
-        out.write(struct.pack("<Q", len(data)))
-        out.write(data)
+        write_item(out, item, flush=False)
 
     reader = None
     error = None
@@ -256,12 +254,11 @@ class BagSource:
 
     def _from_process(self) -> Iterator[Any]:
         import json
-        import pickle
-        import struct
         import subprocess
         import sys
 
         from seawatch.io.bag import BagWarning
+        from seawatch.pipeline._pipe import read_item
 
         args = {"path": str(self.path), "topic_map": self.topic_map, "rate_hz": self.rate_hz,
                 "expect_nav": self.expect_nav, "camera_sensors": sorted(self.camera_sensors),
@@ -273,12 +270,10 @@ class BagSource:
         stream = self._process.stdout
         try:
             while True:
-                head = stream.read(8)
-                if len(head) < 8:
+                item = read_item(stream)
+                if item is None:
                     code = self._process.wait()
                     raise RuntimeError(f"{self.path}: the bag reader process ended early (exit code {code})")
-                (n,) = struct.unpack("<Q", head)
-                item = pickle.loads(stream.read(n))
                 if item[0] == "msgs":
                     yield from item[1]
                     continue

@@ -18,26 +18,14 @@ chain comes back as the future's exception, and a dead child fails every pending
 from __future__ import annotations
 
 import pickle
-import struct
 import sys
 from concurrent.futures import Future
+
+from seawatch.pipeline._pipe import read_item, write_item
 
 __all__ = ["CameraProcess"]
 
 
-def _write(stream, item) -> None:
-    data = pickle.dumps(item, protocol=pickle.HIGHEST_PROTOCOL)
-    stream.write(struct.pack("<Q", len(data)))
-    stream.write(data)
-    stream.flush()
-
-
-def _read(stream):
-    head = stream.read(8)
-    if len(head) < 8:
-        return None
-    (n,) = struct.unpack("<Q", head)
-    return pickle.loads(stream.read(n))
 
 
 class CameraProcess:
@@ -71,7 +59,7 @@ class CameraProcess:
             if item is None:
                 break
             try:
-                _write(stdin, item)
+                write_item(stdin, item)
             except (BrokenPipeError, OSError, ValueError):
                 break
         try:
@@ -83,7 +71,7 @@ class CameraProcess:
         stdout = self._proc.stdout
         while True:
             try:
-                item = _read(stdout)
+                item = read_item(stdout)
             except Exception:  # noqa: BLE001 - a torn pickle: the child died mid-write
                 item = None
             if item is None:
@@ -117,7 +105,7 @@ def _child_main() -> None:
     stdin, stdout = sys.stdin.buffer, sys.stdout.buffer
     chain = None
     while True:
-        item = _read(stdin)
+        item = read_item(stdin)
         if item is None:
             return
         if item[0] == "init":
@@ -129,11 +117,11 @@ def _child_main() -> None:
         except Exception as exc:  # noqa: BLE001 - handed to the parent's future
             result = ("error", exc)
         try:
-            _write(stdout, result)
+            write_item(stdout, result)
         except BrokenPipeError:
             return
         except (pickle.PicklingError, TypeError, AttributeError):  # an exception that does not pickle
-            _write(stdout, ("error", RuntimeError(repr(result[1]))))
+            write_item(stdout, ("error", RuntimeError(repr(result[1]))))
 
 
 if __name__ == "__main__":

@@ -25,8 +25,9 @@ import time
 import cv2
 import numpy as np
 
-from seawatch.camera.detect import ClassicalDetector, box_iou
+from seawatch.camera.detect import ClassicalDetector
 from seawatch.camera.flow import FlowObstacleDetector
+from seawatch.geometry.boxes import box_iou
 from seawatch.geometry.horizon import HorizonLine
 from seawatch.sim.camera import CameraSimulator
 from seawatch.sim.presets import build_preset

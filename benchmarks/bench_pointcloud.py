@@ -13,6 +13,7 @@ import time  # noqa: E402
 
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
+from seawatch.pointcloud.stages import radar_processing_from_sensor  # noqa: E402
 from sklearn.cluster import DBSCAN  # noqa: E402
 
 from seawatch.pointcloud import (  # noqa: E402
@@ -21,7 +22,6 @@ from seawatch.pointcloud import (  # noqa: E402
     RadarObstacleDetector,
     euclidean_cluster_labels,
 )
-from seawatch.pointcloud.stages import radar_processing_from_sensor  # noqa: E402
 from seawatch.sim.presets import build_preset  # noqa: E402
 from seawatch.sim.radar import MarineRadarSimulator  # noqa: E402
 from seawatch.sim.world import World  # noqa: E402

@@ -24,7 +24,7 @@ def scene(seed=0):
 
 def seawatch_tracker(pos, vel, rng, extent_radius_m=0.0):
     model = SensorModelConfig(position_sigma_m=1.0, extent_radius_m=extent_radius_m)
-    tr = Tracker(TrackerConfig(sensors={"lidar": model}))
+    tr = Tracker.from_config(TrackerConfig(sensors={"lidar": model}))
     for k in range(5):
         tr.update(Scan(k * S, "lidar", pos + vel * k + rng.normal(0, 1, pos.shape)))
     assert len(tr.confirmed_tracks()) >= 0.95 * N

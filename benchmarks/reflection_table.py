@@ -10,8 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from seawatch.camera.detect import ClassicalDetector, box_iou
+from seawatch.camera.detect import ClassicalDetector
 from seawatch.camera.reflection import mask_scores, remove_reflections
+from seawatch.geometry.boxes import box_iou
 from seawatch.geometry.horizon import HorizonLine
 from seawatch.sim.camera import CameraSimulator
 from seawatch.sim.presets import build_preset

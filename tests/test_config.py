@@ -66,7 +66,7 @@ def test_cross_field_rules():
     with pytest.raises(ConfigError, match="distortion: .*0, 4, 5 or 8 coefficients, got 3"):
         parse_config(data)
     data = _wamv_dict()
-    data["pipeline"]["chains"] = {"nope": ["x"]}
+    data["pipeline"]["chains"] = {"nope": "lidar"}
     with pytest.raises(ConfigError, match="unknown sensor 'nope'"):
         parse_config(data)
 

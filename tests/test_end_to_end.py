@@ -19,7 +19,7 @@ from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
 from seawatch.geometry.horizon import HorizonLine
-from seawatch.pipeline.end_to_end import RunOptions, process_bag
+from seawatch.pipeline import RunOptions, process_bag
 
 DURATION_S = 3.0
 #: robustness runs skip the two slow outputs and the worker processes' start-up (all of them
@@ -41,7 +41,7 @@ def harbor_bag(tmp_path_factory):
 @pytest.fixture(scope="module")
 def intact_run(harbor_bag, tmp_path_factory):
     out = tmp_path_factory.mktemp("intact")
-    return process_bag(harbor_bag, out), out
+    return process_bag(harbor_bag, out, reader="process", camera_worker="process"), out
 
 
 def _rewrite(src, dst, edit, chunk_size=32 * 1024):
@@ -151,8 +151,8 @@ def test_run_record_samples_carry_horizon_boxes_truth_and_lidar(intact_run):
 
 def test_worker_processes_do_not_change_the_result(harbor_bag, intact_run, tmp_path):
     _, out = intact_run
-    assert intact_run[0].summary["options"]["reader"] == "process"
-    assert intact_run[0].summary["options"]["camera_worker"] == "process"
+    assert intact_run[0].summary.options.reader == "process"
+    assert intact_run[0].summary.options.camera_worker == "process"
     process_bag(harbor_bag, tmp_path, **LEAN)
     assert (tmp_path / "obstacles.jsonl").read_text() == (out / "obstacles.jsonl").read_text()
     assert (tmp_path / "nmea.txt").read_text() == (out / "nmea.txt").read_text()
@@ -165,12 +165,12 @@ def test_sensor_dropout_is_reported_and_the_others_carry_on(harbor_bag, intact_r
     """The lidar is silent from 0.8 s to 2.6 s (scaled-down version of the issue's 10 s)."""
     bag = _rewrite(harbor_bag, tmp_path / "dropout.mcap", _drop("/lidar/points", 0.8, 2.6))
     result = process_bag(bag, tmp_path / "out", **LEAN)
-    s = result.summary
+    s = result.summary.model_dump(mode="json")
     assert s["errors"] == {} and s["status"] == "complete"
     degraded = {d["sensor"]: d for d in s["degraded_sensors"]}
     assert set(degraded) == {"lidar"}
     assert 1.8 <= degraded["lidar"]["longest_gap_s"] <= 2.0
-    intact = intact_run[0].summary
+    intact = intact_run[0].summary.model_dump(mode="json")
     assert s["messages"]["lidar"] == intact["messages"]["lidar"] - 18
     # the radar, the mmWave radar and the camera are untouched; reports go on through the gap
     for sensor in ("radar", "mmwave", "front"):
@@ -213,7 +213,7 @@ def test_corrupt_images_duplicates_and_late_messages_are_counted(harbor_bag, tmp
 
     bag = _rewrite(harbor_bag, tmp_path / "damaged.mcap", edit)
     result = process_bag(bag, tmp_path / "out", **LEAN)
-    s = result.summary
+    s = result.summary.model_dump(mode="json")
     assert s["errors"] == {} and s["status"] == "complete"
     assert s["reader"]["corrupt"] == 2
     assert s["camera"]["front"]["frames"] == 43
@@ -231,10 +231,10 @@ def test_truncated_bag_keeps_what_was_read(harbor_bag, intact_run, tmp_path):
     cut.write_bytes(data[: len(data) // 2])
     with pytest.warns(UserWarning, match="truncated"):
         result = process_bag(cut, tmp_path / "out", **LEAN)
-    s = result.summary
+    s = result.summary.model_dump(mode="json")
     assert s["truncated"] is True and s["status"] == "complete" and s["errors"] == {}
     reports = _lines(tmp_path / "out" / "obstacles.jsonl")
-    full = intact_run[0].summary
+    full = intact_run[0].summary.model_dump(mode="json")
     assert 5 <= len(reports) < full["reports"]
     assert s["stream_seconds"] < full["stream_seconds"]
     assert json.loads((tmp_path / "out" / "summary.json").read_text())["truncated"] is True
@@ -260,7 +260,7 @@ def test_camera_without_horizon_is_degraded_not_crashed(tmp_path):
     """A camera pitched 40 degrees up sees only sky: no horizon in view, no detections."""
     bag = _camera_only_harbor(tmp_path / "sky.mcap", pitch_deg=-40.0)
     result = process_bag(bag, tmp_path / "out", **LEAN)
-    s = result.summary
+    s = result.summary.model_dump(mode="json")
     assert s["errors"] == {}
     cam = s["camera"]["front"]
     assert cam["processed"] == 3
@@ -279,7 +279,7 @@ def test_camera_pointed_at_land_keeps_the_attitude_horizon_and_the_run_goes_on(t
     bag = _camera_only_harbor(tmp_path / "land.mcap", yaw_deg=-90.0)
     out = tmp_path / "out"
     result = process_bag(bag, out, **{**LEAN, "report_html": True})
-    s = result.summary
+    s = result.summary.model_dump(mode="json")
     assert s["errors"] == {} and s["status"] == "complete"
     assert s["camera"]["front"]["processed"] == 3
     assert (out / "report.html").stat().st_size > 10_000
@@ -309,22 +309,31 @@ def test_cli_run_reports_bad_input(tmp_path):
     assert opt.exit_code == 2 and "detect_scale" in opt.output
 
 
-def test_run_options_reject_bad_values():
-    with pytest.raises(ValueError, match="camera_rate_hz"):
-        RunOptions(camera_rate_hz=-1)
+def test_run_options_and_overrides_reject_bad_values(harbor_bag, tmp_path):
+    from seawatch.config import ConfigError
+
     with pytest.raises(ValueError, match="samples"):
         RunOptions(samples=-2)
+    with pytest.raises(ValueError, match="reader"):
+        RunOptions(reader="fork")
+    with pytest.raises(ConfigError, match=r"processing\.camera\.rate_hz: Input should be greater than or equal to 0"):
+        process_bag(harbor_bag, None, overrides={"processing.camera.rate_hz": -1}, **LEAN)
+    with pytest.raises(ConfigError, match=r"tracking\.lidar\.position_sigma: unknown field"):
+        process_bag(harbor_bag, None, overrides={"tracking.lidar.position_sigma": 1.0}, **LEAN)
 
 
 def test_projected_lidar_points_land_on_their_objects(harbor_bag):
     """Lidar points of simulated objects, projected into the camera as the report draws them,
     fall inside the camera truth box of the same object (independent simulator truth)."""
     from seawatch.io.bag import BagReader, Truth
-    from seawatch.pipeline.end_to_end import _EndToEnd
+    from seawatch.pipeline.run import Run
     from seawatch.types import PointCloud
 
-    run = _EndToEnd(harbor_bag, None, None, RunOptions(**LEAN), None)
-    chain = run.chains["front"]
+    run = Run(harbor_bag, None, None, RunOptions(**LEAN), None, None)
+    sink = run.report_sink
+    from seawatch.pipeline.events import RunContext
+
+    sink.open(RunContext(harbor_bag, None, run.config, run.plane, run.mounts))
     scans, boxes = {}, {}
     for m in BagReader(harbor_bag):
         if isinstance(m, PointCloud) and m.sensor == "lidar":
@@ -338,9 +347,9 @@ def test_projected_lidar_points_land_on_their_objects(harbor_bag):
             continue
         ids = np.asarray(cloud.fields["object_id"])
         for oid in set(ids[ids > 0].tolist()) & set(boxes[near[0]]):
-            run.recent_lidar.clear()
-            run.recent_lidar.append((stamp, np.asarray(cloud.xyz, float)[ids == oid], "lidar"))
-            uv, rng = run._project_lidar(chain, near[0])
+            sink.recent_lidar.clear()
+            sink.recent_lidar.append((stamp, np.asarray(cloud.xyz, float)[ids == oid], "lidar"))
+            uv, rng = sink._project_lidar("front", near[0])
             u0, v0, u1, v1 = boxes[near[0]][oid]
             total += len(uv)
             inside += int(np.count_nonzero((uv[:, 0] >= u0 - 3) & (uv[:, 0] <= u1 + 3)
@@ -399,7 +408,7 @@ def test_ten_second_lidar_dropout_the_radar_carries_on_and_the_lidar_recovers(tm
 
     cut = _rewrite(bag, tmp_path / "dropout10.mcap", _drop("/lidar/points", 3.0, 13.0))
     result = process_bag(cut, tmp_path / "out", **LEAN)
-    s = result.summary
+    s = result.summary.model_dump(mode="json")
     assert s["status"] == "complete" and s["errors"] == {}
     degraded = {d["sensor"]: d for d in s["degraded_sensors"]}
     assert set(degraded) == {"lidar", "front"}  # the camera was not simulated at all

@@ -21,7 +21,7 @@ import pytest
 from seawatch.config import load_config
 from seawatch.io.bag import BagError, BagReader, UndecodedFrame, config_from_bag, scenario_from_bag
 from seawatch.io.convert import convert_bag
-from seawatch.pipeline.end_to_end import process_bag
+from seawatch.pipeline import process_bag
 from seawatch.types import CameraFrame, NavState, PointCloud, RadarSweep
 
 DURATION_S = 3.0
@@ -178,10 +178,10 @@ def test_convert_command(bags, tmp_path):
     import typer
     from typer.testing import CliRunner
 
-    from seawatch.cli_convert import convert
+    from seawatch.cli.run import convert
 
     app = typer.Typer()
-    app.command()(convert)  # cli.py mounts it as "seawatch convert"
+    app.command()(convert)  # seawatch.cli mounts it as "seawatch convert"
     runner = CliRunner()
     dst = tmp_path / "cli.bag"
     result = runner.invoke(app, [str(bags["mcap"]), str(dst), "--format", "ros1", "--exclude-topic", "/truth/*"])

@@ -9,8 +9,8 @@ from seawatch.geometry.horizon import HorizonLine
 
 def render_scene(objects, sea_state=0, t=1.0, **conditions):
     """``(image, truth, true horizon line, camera config)`` of a still own ship seeing ``objects``."""
+    from seawatch.config.scenario import parse_scenario
     from seawatch.sim.camera import CameraSimulator
-    from seawatch.sim.scenario import parse_scenario
     from seawatch.sim.world import World
 
     scenario = parse_scenario({"name": "t", "platform": "wamv", "duration_s": 5.0,

@@ -12,10 +12,11 @@ from seawatch.camera.detect import (
     BoxDetection,
     ClassicalDetector,
     Detector,
-    box_iou,
+    post_colour_vote,
     sea_sky_filter,
 )
 from seawatch.eval.detection import average_precision
+from seawatch.geometry.boxes import box_iou
 from seawatch.geometry.horizon import HorizonLine
 
 
@@ -53,6 +54,15 @@ def test_sea_sky_filter_drops_sky_boxes():
     water = BoxDetection((100, 490, 120, 520), "buoy_white", 0.9)
     assert sea_sky_filter([sky, water], line) == [water]
     assert sea_sky_filter([sky], None) == [sky]
+
+
+def test_post_colour_vote_rgb_rules():
+    assert post_colour_vote(np.array([[200, 20, 15]] * 5, np.uint8)) == "red"
+    assert post_colour_vote(np.array([[10, 140, 40]] * 5, np.uint8)) == "green"
+    assert post_colour_vote(np.array([[220, 225, 230]] * 5, np.uint8)) == "white"
+    assert post_colour_vote(np.array([[90, 110, 130]] * 5, np.uint8)) is None
+    assert post_colour_vote(np.array([[200, 20, 15]], np.uint8)) is None  # one vote is not enough
+    assert post_colour_vote(np.zeros((0, 3), np.uint8)) is None
 
 
 def test_average_precision_known_answer():
@@ -202,7 +212,7 @@ def test_eval_detection_bag_mode(tmp_path):
 
     from typer.testing import CliRunner
 
-    from seawatch.cli_detection import detection_eval_app
+    from seawatch.cli.eval import eval_app
     from seawatch.eval.detection import bag_frames
     from seawatch.sim.camera import CameraSimulator
     from seawatch.sim.presets import build_preset
@@ -216,7 +226,7 @@ def test_eval_detection_bag_mode(tmp_path):
 
     frames = list(bag_frames(path, search="image", max_frames=2))
     assert len(frames) == 2 and all(f["truth"] for f in frames)
-    res = CliRunner().invoke(detection_eval_app, ["detection", "--bag", str(path), "--frames", "2", "--json"])
+    res = CliRunner().invoke(eval_app, ["detection", "--bag", str(path), "--frames", "2", "--json"])
     assert res.exit_code == 0, res.output
     out = json.loads(res.output)
     assert set(out) == {"eq32", "no_eq32", "water_search"}
@@ -228,19 +238,19 @@ def test_eval_detection_bag_mode(tmp_path):
     # eq. 32 only removes boxes: never more true or false positives than without it
     assert out["eq32"]["tp@AP50"] <= out["no_eq32"]["tp@AP50"]
     assert out["eq32"]["fp@AP50"] <= out["no_eq32"]["fp@AP50"]
-    assert CliRunner().invoke(detection_eval_app, ["detection", "--bag", str(tmp_path / "none.mcap")]).exit_code == 2
+    assert CliRunner().invoke(eval_app, ["detection", "--bag", str(tmp_path / "none.mcap")]).exit_code == 2
     # the doc tables from the saved JSON: the eq. 32 ablation row repeats its TP / FP counts
     saved = tmp_path / "r.json"
     saved.write_text(res.output)
-    tables = CliRunner().invoke(detection_eval_app, ["detection-tables", f"bag={saved}"])
+    tables = CliRunner().invoke(eval_app, ["detection-tables", f"bag={saved}"])
     assert tables.exit_code == 0, tables.output
     row = next(line for line in tables.output.splitlines() if line.startswith("| bag | ") and "%" in line)
     cells = [c.strip() for c in row.strip("|").split("|")]
     assert cells[1:3] == [str(out["no_eq32"]["tp@AP50"]), str(out["eq32"]["tp@AP50"])]
     assert cells[4:6] == [str(out["no_eq32"]["fp@AP50"]), str(out["eq32"]["fp@AP50"])]
     # the flow detector on the same 15 frames: one window, scored class-agnostic
-    flow = CliRunner().invoke(detection_eval_app, ["detection", "--bag", str(path), "--frames", "0",
-                                                   "--detector", "flow", "--json"])
+    flow = CliRunner().invoke(eval_app, ["detection", "--bag", str(path), "--frames", "0",
+                                         "--detector", "flow", "--json"])
     assert flow.exit_code == 0, flow.output
     fr = json.loads(flow.output)["flow"]
     assert fr["frames"] == 1 and set(fr["classes"]) <= {"object"} and fr["n_truth"] > 0

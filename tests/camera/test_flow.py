@@ -5,16 +5,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from seawatch.camera.detect import box_iou
 from seawatch.camera.flow import FlowObstacleDetector, region_grow
+from seawatch.geometry.boxes import box_iou
 from seawatch.geometry.horizon import HorizonLine
 
 
 def run(objects, frames=15, detectors=None):
     """Feed ``frames`` frames of a sunlit, sea state 2 scene to ``detectors``; per detector the
     boxes of every completed window, the last truth and the detectors."""
+    from seawatch.config.scenario import parse_scenario
     from seawatch.sim.camera import CameraSimulator
-    from seawatch.sim.scenario import parse_scenario
     from seawatch.sim.world import World
 
     sc = parse_scenario({"name": "glint", "platform": "wamv", "duration_s": 10.0,

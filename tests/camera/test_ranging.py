@@ -9,7 +9,7 @@ import pytest
 
 from seawatch.camera.detect import BoxDetection, ClassicalDetector
 from seawatch.camera.ranging import MonocularRanger
-from seawatch.camera.sectors import SectorScores
+from seawatch.planning.sectors import SectorScorer
 from seawatch.types import Detection
 
 
@@ -37,15 +37,20 @@ def test_sigma_grows_with_range(red_buoy):
     assert ranger.range_bearing(BoxDetection((630, v_h - 40, 650, v_h - 20), "obstacle"), line) is None
 
 
-def test_sector_scores_time_window():
-    class D:
-        def __init__(self, b):
-            self.bearing, self.score, self.range_m = b, 1.0, 10.0
-
-    s = SectorScores(math.radians(60), n_sectors=3, window_s=1.0)
-    for k in range(10):
-        out = s.update(k * 100_000_000, [D(math.radians(20))])
-    assert out[0] == pytest.approx(1.0) and out[1] == 0 and out[2] == 0
-    for k in range(10, 30):
-        out = s.update(k * 100_000_000, [])
-    assert np.all(out == 0)
+def test_sector_scores_of_camera_detections(red_buoy):
+    """The planner's sector scorer takes the ranger's detections: the buoy's sector scores
+    ``score * (1 - range / max_range)``, decays with time once it is gone; a bearing without a
+    range places nothing."""
+    img, truth, line, cam = red_buoy
+    boxes = [d for d in ClassicalDetector(camera_height_m=1.6, fy_px=cam.fy)(img, line) if d.label == "buoy_red"]
+    det = MonocularRanger.from_config(cam).to_detections(boxes[:1], truth["stamp_ns"], horizon=line)[0]
+    s = SectorScorer(n_sectors=9, fov_deg=60.0, max_range_m=50.0, time_constant_s=0.5)
+    k = min(int((30.0 - math.degrees(det.bearing)) / 60.0 * 9), 8)  # sector 0 is the leftmost
+    out = s.update_detections(0, [det])
+    assert out[k] == pytest.approx(det.score * (1 - det.range_m / 50.0), rel=1e-6)
+    assert np.count_nonzero(out) == 1
+    for step in range(1, 21):
+        out = s.update_detections(step * 100_000_000, [])
+    assert 0 < out[k] < 0.02 * det.score
+    bearing_only = Detection(stamp_ns=0, sensor="eo", frame_id="base_link", bearing=0.1, bearing_sigma=0.01)
+    assert SectorScorer().update_detections(0, [bearing_only]).max() == 0

@@ -2,7 +2,7 @@
 
 from typer.testing import CliRunner
 
-from seawatch.cli_eval import eval_app
+from seawatch.cli.eval import eval_app
 
 
 def test_fusion_override_errors_name_the_problem(tmp_path):

@@ -2,9 +2,16 @@
 
 import numpy as np
 
-from seawatch.fusion import box_iou, fuse_camera_lidar_boxes
+from seawatch.fusion import fuse_camera_lidar_boxes
+from seawatch.geometry.boxes import box_iou
 from seawatch.geometry.camera import PinholeCamera
-from seawatch.tracking import FusionConfig, TrackFusion, TrackState, covariance_intersection
+from seawatch.tracking import (
+    FusionConfig,
+    SensorTrack,
+    TrackFusion,
+    TrackState,
+    covariance_intersection,
+)
 
 S = 1_000_000_000
 
@@ -38,7 +45,8 @@ def test_one_track_per_sensor_label_size_velocity():
     lidar = [_track(1, "lidar", [0, 0, 1, 0], P_l, size=[5, 2, 1]),
              _track(2, "lidar", [1, 0, 1, 0], P_l)]
     radar = [_track(7, "radar", [0.5, 0, 3, 0], P_r, label="boat", p=0.8, size=[30, 8, 5])]
-    items = {s: [(t, t.x, t.P) for t in ts] for s, ts in (("lidar", lidar), ("radar", radar))}
+    items = {"lidar": [SensorTrack.from_state(t) for t in lidar],
+             "radar": [SensorTrack.from_state(t) for t in radar]}
     obs = fusion.update(0, items)
     assert len(obs) == 2  # two lidar tracks never share an obstacle
     with_radar = [o for o in obs if "radar" in o.sources]
@@ -57,7 +65,8 @@ def test_silent_sensor_drops_out():
     P = np.eye(4)
     lidar = _track(1, "lidar", [0, 0, 0, 0], P, stamp=0)
     radar = _track(2, "radar", [0, 0, 0, 0], P, stamp=5 * S)
-    obs = fusion.update(5 * S, {"lidar": [(lidar, lidar.x, P)], "radar": [(radar, radar.x, P)]})
+    items = {"lidar": [SensorTrack.from_state(lidar)], "radar": [SensorTrack.from_state(radar)]}
+    obs = fusion.update(5 * S, items)
     assert len(obs) == 1 and set(obs[0].sources) == {"radar"}
 
 
@@ -65,7 +74,7 @@ def test_fixed_interval_smoother_mode_runs():
     fusion = TrackFusion(FusionConfig(method="fixed_interval_smoother"), position_sensors={"lidar"})
     for k in range(5):
         t = _track(1, "lidar", [k * 1.0, 0, 2.0, 0], np.eye(4) * 0.5, stamp=k * S // 2)
-        fusion.update(k * S // 2, {"lidar": [(t, t.x, t.P)]})
+        fusion.update(k * S // 2, {"lidar": [SensorTrack.from_state(t)]})
     ob = fusion.obstacles[0]
     assert abs(ob.x[0] - 4.0) < 1.0
     assert len(fusion.smoothed(ob.obstacle_id)) == 5
@@ -100,14 +109,15 @@ def test_camera_track_confirms_but_does_not_move_the_fused_position():
     fusion = TrackFusion(FusionConfig(min_sources=2), position_sensors={"lidar", "radar"})
     radar = _track(1, "radar", [0, 0, 0, 0], np.eye(4) * 4.0)
     cam = _track(5, "eo", [8, 0, 0, 0], np.diag([400.0, 4.0, 1.0, 1.0]), label="boat", p=0.7)
-    obs = fusion.update(0, {"radar": [(radar, radar.x, radar.P)]})
+    obs = fusion.update(0, {"radar": [SensorTrack.from_state(radar)]})
     assert obs == []  # radar alone: not yet reported (min_sources=2)
-    obs = fusion.update(0, {"radar": [(radar, radar.x, radar.P)], "eo": [(cam, cam.x, cam.P)]})
+    both = {"radar": [SensorTrack.from_state(radar)], "eo": [SensorTrack.from_state(cam)]}
+    obs = fusion.update(0, both)
     assert len(obs) == 1 and set(obs[0].sources) == {"radar", "eo"}
     assert np.allclose(obs[0].x[:2], [0, 0])  # position from the ranging sensor only
     assert obs[0].label == ("boat", 0.7)
     # the camera alone cannot keep an obstacle alive
-    assert fusion.update(S, {"eo": [(cam, cam.x, cam.P)]}) == []
+    assert fusion.update(S, {"eo": [SensorTrack.from_state(cam)]}) == []
 
 
 def test_merge_of_an_extended_target_split_into_two_obstacles():
@@ -117,7 +127,10 @@ def test_merge_of_an_extended_target_split_into_two_obstacles():
     lidar = _track(1, "lidar", [0, 0, 2, 0], P)   # bow
     radar = _track(2, "radar", [25, 0, 2, 0], P)  # stern of a 31 m ship, same velocity
     other = _track(3, "radar", [0, 30, -2, 0], P)  # close but moving the other way
-    items = {"lidar": [(lidar, lidar.x, P)], "radar": [(radar, radar.x, P), (other, other.x, P)]}
+    items = {
+        "lidar": [SensorTrack.from_state(lidar)],
+        "radar": [SensorTrack.from_state(radar), SensorTrack.from_state(other)],
+    }
     obs = fusion.update(0, items)
     assert len(obs) == 2
     merged = [o for o in obs if set(o.sources) == {"lidar", "radar"}]

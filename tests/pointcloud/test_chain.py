@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 from scipy.spatial import ConvexHull
 
-from seawatch.pipeline import get_stage_factory
+from seawatch.config import ProcessingConfig
+from seawatch.geometry.angles import wrap_angle
 from seawatch.pointcloud import (
     ChartMask,
     ConstantTwist,
@@ -21,7 +22,6 @@ from seawatch.pointcloud import (
     spokes_to_cloud,
     sweep_from_spokes,
 )
-from seawatch.pointcloud.stages import lidar_processing_from_sensor, radar_processing_from_sensor
 from seawatch.sim.lidar import LidarSimulator
 from seawatch.sim.presets import build_preset
 from seawatch.sim.radar import MarineRadarSimulator
@@ -37,7 +37,7 @@ def harbor():
 def test_lidar_chain_finds_objects_and_chart_removes_land(harbor):
     sensor = harbor.config.sensor("lidar")
     sample = LidarSimulator(harbor, sensor).measure(5.0)[0]
-    cfg = lidar_processing_from_sensor(sensor)
+    cfg = ProcessingConfig().lidar_for(sensor)
     result = LidarObstacleDetector(cfg).run(sample.message)
     found = {d.attributes["truth_object_id"] for d in result.detections}
     seen = {o["id"] for o in sample.truth["objects"] if o["n_points"] >= 10}
@@ -54,12 +54,12 @@ def test_lidar_chain_finds_objects_and_chart_removes_land(harbor):
 def test_radar_chain_and_motion_compensation(harbor):
     sensor = harbor.config.sensor("radar")
     sweep = MarineRadarSimulator(harbor, sensor).measure(5.0)[0].message
-    det = RadarObstacleDetector(radar_processing_from_sensor(sensor))
+    det = RadarObstacleDetector(ProcessingConfig().marine_radar_for(sensor))
     result = det.run(sweep)
     assert len(result.detections) > 0
     # without CFAR the extended land echoes form big clusters dropped by hull area; CFAR
     # (on by default) suppresses the land interior and most sea clutter before clustering
-    plain = RadarObstacleDetector(radar_processing_from_sensor(sensor).model_copy(
+    plain = RadarObstacleDetector(ProcessingConfig().marine_radar_for(sensor).model_copy(
         update={"cfar_method": "none"})).run(sweep)
     assert plain.land_clusters >= 1
     assert len(result.cloud) < 0.2 * len(plain.cloud)
@@ -74,7 +74,7 @@ def test_radar_chain_and_motion_compensation(harbor):
 
     # (without CFAR: the pillar stands next to the pier, whose echoes in the training cells
     # mask it -- the known CA-CFAR limitation near extended returns)
-    det = RadarObstacleDetector(radar_processing_from_sensor(sensor).model_copy(
+    det = RadarObstacleDetector(ProcessingConfig().marine_radar_for(sensor).model_copy(
         update={"cfar_method": "none"}))
     cloud = det.to_cloud(sweep, pose_at)
     pillar = harbor.objects_at(t0).positions[0]
@@ -95,7 +95,7 @@ def test_constant_twist_compensation_is_exact():
     az = -np.arange(n_spokes) * 2 * math.pi / n_spokes
     inten = np.zeros((n_spokes, n_cells), np.uint8)
     for s in range(n_spokes):  # the spoke that looks at the target sees it
-        diff = (az_world[s] - h[s] - az[s] + math.pi) % (2 * math.pi) - math.pi
+        diff = wrap_angle(az_world[s] - h[s] - az[s])
         if abs(diff) < math.pi / n_spokes:
             r = np.hypot(*(target_world - xy[s]))
             inten[s, int(r / res)] = 200
@@ -152,10 +152,6 @@ def test_degenerate_inputs_do_not_crash():
     cfg = LidarProcessingConfig(voxel_size_m=1.0, outlier_method="none")
     out = LidarObstacleDetector(cfg).run(PointCloud(0, "l", "l", big))
     assert out.counts["input"] == 1_000_000 and len(out.cloud) < 200_000
-    stage = get_stage_factory("lidar.obstacles")(None)
-    assert stage(empty) == []
-    with pytest.raises(ValueError, match="PointCloud"):
-        stage("not a cloud")
 
 
 def test_cfar_rejects_homogeneous_clutter_keeps_target():

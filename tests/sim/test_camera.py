@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 
 from seawatch.config import parse_config
+from seawatch.config.scenario import parse_scenario
 from seawatch.geometry.horizon import horizon_image_points
 from seawatch.geometry.transforms import OPTICAL_FROM_BODY_ROTATION
 from seawatch.sim.camera import SEMANTIC_CLASSES, CameraSimulator
 from seawatch.sim.objects import primitive_mesh
-from seawatch.sim.scenario import parse_scenario
 from seawatch.sim.world import World
 from seawatch.types import CameraFrame
 

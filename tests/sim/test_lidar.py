@@ -9,10 +9,10 @@ import math
 import numpy as np
 import pytest
 
+from seawatch.config.scenario import parse_scenario
 from seawatch.sim.lidar import LidarSimulator
 from seawatch.sim.presets import build_preset
 from seawatch.sim.raycast import NO_HIT, cast
-from seawatch.sim.scenario import parse_scenario
 from seawatch.sim.world import World
 
 

@@ -7,10 +7,11 @@ import pytest
 from pyais import decode
 from scipy.spatial.transform import Rotation
 
+from seawatch.config.scenario import parse_scenario
+from seawatch.geometry.angles import wrap_angle
 from seawatch.geometry.geodesy import LocalTangentPlane
 from seawatch.sim.nav import GRAVITY_M_S2, AisSimulator, GnssSimulator, ImuSimulator, nmea_checksum
 from seawatch.sim.presets import build_preset
-from seawatch.sim.scenario import parse_scenario
 from seawatch.sim.world import World
 
 
@@ -66,7 +67,7 @@ def test_gyro_integrates_to_the_world_yaw_change():
     assert abs(yaw_world[-1] - yaw_world[0]) > math.radians(60)
     yaw_gyro = rot.as_euler("ZYX")[0]
     final = world.world_from_sensor("imu", times[-1]).rotation.as_euler("ZYX")[0]
-    assert abs((yaw_gyro - final + math.pi) % (2 * math.pi) - math.pi) < math.radians(0.5)
+    assert abs(wrap_angle(yaw_gyro - final)) < math.radians(0.5)
 
 
 def test_imu_is_independent_of_what_else_was_sampled():

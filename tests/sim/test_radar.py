@@ -6,10 +6,11 @@ import numpy as np
 import pytest
 
 from seawatch.config import MarineRadarConfig
+from seawatch.config.scenario import parse_scenario
+from seawatch.geometry.angles import wrap_angle
 from seawatch.sim.mmwave import MmWaveSimulator
 from seawatch.sim.presets import build_preset
 from seawatch.sim.radar import MarineRadarSimulator, radar_horizon_m
-from seawatch.sim.scenario import parse_scenario
 from seawatch.sim.world import World
 
 
@@ -30,7 +31,7 @@ def _radar(world, **overrides):
 
 def _spoke_of(sim, azimuth):
     """Index of the spoke nearest a radar-frame azimuth (CCW from x)."""
-    return int(np.argmin(np.abs((sim.azimuths - azimuth + np.pi) % (2 * np.pi) - np.pi)))
+    return int(np.argmin(np.abs(wrap_angle(sim.azimuths - azimuth))))
 
 
 def test_sweep_shapes_stamps_and_derived_cloud():
@@ -48,7 +49,7 @@ def test_sweep_shapes_stamps_and_derived_cloud():
     assert np.all(np.diff(stamps) > 0)
     assert (stamps[-1] - stamps[0]) * 1e-9 == pytest.approx(60.0 / cfg.rotation_rpm, rel=1e-2)
     # clockwise antenna: the CCW azimuth decreases from spoke to spoke
-    step = (np.diff(sweep.azimuths) + np.pi) % (2 * np.pi) - np.pi
+    step = wrap_angle(np.diff(sweep.azimuths))
     np.testing.assert_allclose(step, -2 * np.pi / cfg.spokes_per_revolution, atol=1e-9)
     # the cloud is exactly the cells at or above threshold, at their centres
     above = sweep.intensities >= cfg.intensity_threshold
@@ -85,7 +86,7 @@ def test_ship_at_800_m_appears_at_its_range_cell_and_bearing():
     j800 = int(800.0 / cell)
     band = inten[:, j800 - 8:j800 + 8].sum(axis=1)
     s_peak = int(np.argmax(band))
-    dtheta = abs((sweep.azimuths[s_peak] - bearing + np.pi) % (2 * np.pi) - np.pi)
+    dtheta = abs(wrap_angle(sweep.azimuths[s_peak] - bearing))
     assert dtheta <= math.radians(sim.config.horizontal_beamwidth_deg)
     # on the spoke at the true bearing the echo is centred on the hull: near side 794.5 m,
     # far side 805.5 m

@@ -16,7 +16,7 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from seawatch.sim.scenario import load_scenario, parse_scenario
+from seawatch.config.scenario import load_scenario, parse_scenario
 from seawatch.sim.sensors import AisSentence, ImuSample, SimSample
 from seawatch.sim.world import World
 from seawatch.types import CameraFrame, NavState, PointCloud, RadarSweep

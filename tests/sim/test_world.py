@@ -6,9 +6,16 @@ import numpy as np
 import pytest
 import yaml
 
+from seawatch.config.scenario import (
+    OBJECT_TYPES,
+    ScenarioError,
+    load_scenario,
+    parse_scenario,
+    scenario_to_yaml,
+)
+from seawatch.sim.boat import BoatModel
 from seawatch.sim.objects import CATALOGUE, TARGET_TYPES, object_type, primitive_mesh
 from seawatch.sim.presets import build_preset, preset_names
-from seawatch.sim.scenario import ScenarioError, load_scenario, parse_scenario, scenario_to_yaml
 from seawatch.sim.world import World
 
 
@@ -18,6 +25,13 @@ def test_catalogue_has_the_papers_target_types():
         assert name in CATALOGUE
     with pytest.raises(ValueError, match="unknown object type 'whale'"):
         object_type("whale")
+
+
+def test_scenario_schema_names_exactly_the_catalogue_types():
+    """The schema (config layer, no simulator import) validates object types by this list."""
+    assert list(OBJECT_TYPES) == sorted(CATALOGUE)
+    with pytest.raises(ScenarioError, match="unknown object type 'whale'; known: boat, bottle"):
+        parse_scenario({"name": "t", "objects": [{"type": "whale", "x_m": 0, "y_m": 1}]})
 
 
 @pytest.mark.parametrize("name", sorted(CATALOGUE))
@@ -157,3 +171,22 @@ def test_closed_form_rotation_matches_scipy():
     for t in (1.0, 4.2, 11.7):
         own = w.ownship(t)
         np.testing.assert_allclose(own.rotation_matrix, own.world_from_base.rotation.as_matrix(), atol=1e-12)
+
+
+def test_boat_respects_turn_rate_and_speed_limits():
+    b = BoatModel(0, 0, 0.0)
+    yaws = []
+    for _ in range(50):
+        b.step(math.pi, 10.0, 0.1)
+        yaws.append(b.yaw)
+    assert b.u <= b.params.max_speed_mps + 1e-9
+    assert np.max(np.abs(np.diff(yaws))) <= math.radians(b.params.max_turn_rate_deg_s) * 0.1 + 1e-9
+
+
+def test_world_ownship_provider_overrides_path():
+    w = World(build_preset("gate", 0))
+    w.set_ownship_provider(lambda t: (5.0, 6.0, 0.0, 0.0, 1.0))
+    s = w.ownship(1.0)
+    assert s.position[0] == 5.0 and s.position[1] == 6.0 and s.speed_mps == 1.0
+    w.set_ownship_provider(None)
+    assert w.ownship(0.0).position[0] == 0.0

@@ -11,6 +11,7 @@ from seawatch.tracking import (
     FusionConfig,
     Scan,
     SensorModelConfig,
+    SensorTrack,
     Tracker,
     TrackerConfig,
     TrackFusion,
@@ -39,7 +40,7 @@ class _Feed:
             t.last_update_ns["radar"] = stamp
         else:
             t.misses += 1
-        return [(t, t.x, t.P)]
+        return [SensorTrack.from_state(t)]
 
 
 def _evidence_config(**kw):
@@ -133,7 +134,7 @@ def test_silent_sensor_is_dropped_with_max_track_misses():
     assert len(fusion.update(0, {"radar": feed.scan(0, True)})) == 1
     # no further scans: the track's stamp (its sensor's last scan) ages past max_track_age_s
     t = feed.t
-    assert fusion.update(4 * S, {"radar": [(t, t.x, t.P)]}) == []
+    assert fusion.update(4 * S, {"radar": [SensorTrack.from_state(t)]}) == []
 
 
 def test_probability_config_is_validated():

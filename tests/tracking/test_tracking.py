@@ -11,7 +11,6 @@ from seawatch.tracking import (
     MofNInitiator,
     Scan,
     SensorModelConfig,
-    TimeOrderBuffer,
     Tracker,
     TrackerConfig,
     TrackState,
@@ -109,16 +108,6 @@ def test_out_of_order_scan_is_dropped_and_counted():
     tr.update(Scan(S // 10, "default", np.array([[500.0, 500.0]])))
     assert tr.stats["out_of_order"] == 1
     assert np.allclose(tr.confirmed_tracks()[0].state, before)
-
-
-def test_time_order_buffer_releases_sorted():
-    buf = TimeOrderBuffer(S)
-    out = []
-    for t in [0, 3 * S // 10, S // 10, 2 * S, 5 * S // 10, 4 * S]:
-        out += buf.push(Scan(t, "x", np.zeros((0, 2))))
-    out += buf.flush()
-    stamps = [s.stamp_ns for s in out]
-    assert stamps == sorted(stamps) and len(stamps) == 6
 
 
 def test_nan_covariance_and_measurement_are_handled():

@@ -33,6 +33,7 @@ import numpy as np
 
 from seawatch.camera.detect.base import BoxDetection, self_mask_image
 from seawatch.camera.image import as_rgb, is_flat
+from seawatch.geometry.angles import wrap_angle
 from seawatch.geometry.horizon import HorizonLine
 
 __all__ = ["FlowObstacleDetector", "region_grow"]
@@ -53,7 +54,7 @@ def region_grow(points: np.ndarray, flows: np.ndarray, link_px: float, link_angl
     mag = np.hypot(flows[:, 0], flows[:, 1])
     ang = np.arctan2(flows[:, 1], flows[:, 0])
     d = np.hypot(points[:, None, 0] - points[None, :, 0], points[:, None, 1] - points[None, :, 1])
-    da = np.abs((ang[:, None] - ang[None, :] + np.pi) % (2 * np.pi) - np.pi)
+    da = np.abs(wrap_angle(ang[:, None] - ang[None, :]))
     slow = mag < min_flow_px
     same_dir = (da < math.radians(link_angle_deg)) | (slow[:, None] & slow[None, :])
     adj = (d < link_px) & same_dir

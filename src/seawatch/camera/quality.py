@@ -27,13 +27,12 @@ the default :attr:`QualityConfig.threshold_e` is calibrated to the paper's opera
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
 
 import cv2
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
 
 from seawatch.camera.image import ImageError, as_rgb
+from seawatch.config.processing import QualityConfig
 
 __all__ = [
     "PAPER_THRESHOLD_E",
@@ -51,20 +50,6 @@ __all__ = [
 
 PAPER_THRESHOLD_E = 10.5
 """The paper's threshold on E (for its own, not reproducible, scale of E)."""
-
-
-class QualityConfig(BaseModel):
-    """Quality gate settings."""
-
-    model_config = ConfigDict(extra="forbid")
-
-    threshold_e: float = Field(40.0, gt=0, description="denoise when the no-reference E exceeds this "
-                               "(grey levels; calibrated to salt-and-pepper 0.1 minus a margin, see module doc)")
-    denoiser: Literal["median", "nlmeans", "bm3d", "none"] = Field(
-        "median", description="median / nlmeans: real time; bm3d: the paper's, seconds per frame")
-    median_ksize: int = Field(3, ge=3, description="median filter aperture, px (odd)")
-    nlmeans_h: float = Field(10.0, gt=0, description="cv2.fastNlMeansDenoisingColored filter strength")
-    bm3d_sigma: float = Field(25.0, gt=0, description="BM3D noise standard deviation, grey levels")
 
 
 @dataclass(frozen=True)

@@ -33,8 +33,8 @@ from pathlib import Path
 
 import numpy as np
 
-from seawatch.tracking.config import FusionConfig, SensorModelConfig, TrackerConfig
-from seawatch.tracking.tracker import Scan
+from seawatch.config.tracking import FusionConfig, SensorModelConfig, TrackerConfig
+from seawatch.tracking.scan import Scan
 
 __all__ = [
     "AUTOFERRY_SENSORS",

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from seawatch.camera.detect.base import box_iou
+from seawatch.geometry.boxes import box_iou
 
 __all__ = ["MODES", "attitude_prior", "average_precision", "bag_frames", "bag_frames_modes", "bag_sequence",
            "band_metrics", "coco_frames", "evaluate_detections", "flow_frames", "simulated_frames",
@@ -61,12 +61,14 @@ def _match(dets, truths, iou_min, by_class=True):
     """Greedy by score: list of (det index, truth index or -1)."""
     used = set()
     pairs = []
+    if len(dets) and len(truths):
+        iou_matrix = box_iou([d["box"] for d in dets], [t["box"] for t in truths])
     for i in sorted(range(len(dets)), key=lambda i: -dets[i]["score"]):
         best, best_iou = -1, iou_min
         for j, t in enumerate(truths):
             if j in used or (by_class and t["label"] != dets[i]["label"]):
                 continue
-            iou = box_iou(dets[i]["box"], t["box"])
+            iou = iou_matrix[i, j]
             if iou >= best_iou:
                 best, best_iou = j, iou
         if best >= 0:
@@ -230,11 +232,23 @@ def _make_detector(cam, search):
 MODES = ("eq32", "no_eq32", "water_search")
 
 
-def _truths(truth) -> list[dict]:
+#: a truth object counts as visible in a frame when less than this fraction of it is occluded ...
+MAX_OCCLUSION = 0.5
+#: ... and at least this many of its pixels are in view (the simulator's ``visible_pixels``)
+MIN_VISIBLE_PIXELS = 20
+
+
+def visible_objects(truth: dict) -> list[dict]:
+    """The objects of a camera frame's ground truth that a detector is scored on: less than
+    half occluded and at least 20 pixels in view (the one rule of every detection figure)."""
+    return [o for o in truth.get("objects", [])
+            if o.get("occlusion", 0.0) < MAX_OCCLUSION and o.get("visible_pixels", MIN_VISIBLE_PIXELS) >= MIN_VISIBLE_PIXELS]
+
+
+def truth_boxes(truth: dict) -> list[dict]:
+    """The visible objects as scoring rows: box, class (:func:`truth_class`), range, bearing."""
     return [{"box": o["box"], "label": truth_class(o["label"]), "range_m": o.get("range_m"),
-             "bearing": o.get("bearing")}
-            for o in truth["objects"]
-            if o.get("occlusion", 0.0) < 0.5 and o.get("visible_pixels", 20) >= 20]
+             "bearing": o.get("bearing")} for o in visible_objects(truth)]
 
 
 def _ranged(boxes, ranger, horizon) -> list[dict]:
@@ -288,7 +302,7 @@ class _ModeEvaluator:
     def __call__(self, image, truth, prior=None, modes=MODES) -> dict:
         from seawatch.camera.detect import sea_sky_filter
 
-        truths = _truths(truth)
+        truths = truth_boxes(truth)
         width = image.shape[1]
         out = {}
         shared = None  # (line, sigma) of the image pass, for the water pass: one horizon search
@@ -484,7 +498,7 @@ def flow_frames(samples, cam, window: int = 15, horizon: str = "imu", attitude_s
             dets = _ranged(boxes, ranger, line)
             for d in dets:
                 d["label"] = "object"
-            truths = [dict(t, label="object") for t in _truths(truth)]
+            truths = [dict(t, label="object") for t in truth_boxes(truth)]
             yield {"detections": dets, "truth": truths}
 
 

@@ -10,9 +10,10 @@ Components (Stone Soup >= 1.9, ``pip install seawatch[bench]``; imported lazily)
 (3 updates, the M-of-N analogue) and ``UpdateTimeStepsDeleter``.
 
 Same input as seawatch: every scan goes through seawatch's own preprocessing
-(:meth:`Tracker._clean`: range limit and the same extended-target clustering of one scan's
-position detections), so the comparison isolates the tracking core. Bearing-only detections
-update tracks but never start them (a bearing cannot be inverted to a position).
+(:func:`seawatch.tracking.scan.prepare_scan`: range limit and the same extended-target
+clustering of one scan's position detections), so the comparison isolates the tracking core.
+Bearing-only detections update tracks but never start them (a bearing cannot be inverted to a
+position).
 Estimates at a scoring time: the tracks predicted to that time.
 """
 
@@ -23,9 +24,9 @@ from datetime import datetime, timedelta
 
 import numpy as np
 
+from seawatch.config.tracking import TrackerConfig
 from seawatch.tracking.association import chi2_gate_threshold
-from seawatch.tracking.config import TrackerConfig
-from seawatch.tracking.tracker import Scan, Tracker, measurement_model
+from seawatch.tracking.scan import Scan, prepare_scan
 
 __all__ = ["StoneSoupGNN", "stonesoup_available"]
 
@@ -78,7 +79,6 @@ class StoneSoupGNN:
                 return self.initiator.initiate(pos, timestamp, **kwargs)
 
         self.config = config
-        self._seawatch = Tracker(config)  # only for its scan preprocessing (_clean)
         self._LinearGaussian = LinearGaussian
         self._Bearing = Cartesian2DToBearing
         q = config.process_noise_mps2**2
@@ -122,10 +122,10 @@ class StoneSoupGNN:
         from stonesoup.types.detection import Detection
 
         cfg = self.config.sensor(scan.sensor)
-        model = measurement_model(cfg.measurement)
-        if model.name == "bearing_range":
+        if cfg.measurement == "bearing_range":
             raise ValueError("StoneSoupGNN: bearing_range sensors are not supported")
-        z, R, _ = self._seawatch._clean(scan, cfg, model)
+        measurements = prepare_scan(scan, cfg)
+        z, R, model = measurements.z, measurements.R, measurements.model
         when = _time(scan.stamp_ns)
         dets = {
             Detection(

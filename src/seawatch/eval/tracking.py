@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from seawatch.config.tracking import FusionConfig
 from seawatch.datasets.autoferry import (
     POSITION_SENSORS,
     AutoferryScenario,
@@ -23,7 +24,7 @@ from seawatch.datasets.autoferry import (
     load_scenario,
 )
 from seawatch.eval.metrics import TrackScorer
-from seawatch.tracking.config import FusionConfig
+from seawatch.geometry.angles import wrap_angle
 from seawatch.tracking.track_fusion import TrackFusion
 from seawatch.tracking.tracker import Tracker
 
@@ -52,17 +53,17 @@ def truth_table(scenario: AutoferryScenario):
 def _estimator(scenario, sensors, mode, fusion_config):
     """Returns ``(process(scan), estimates(stamp) -> {id: xy})`` for one mode."""
     if mode in ("single_stage", "phase_one"):
-        tracker = Tracker(autoferry_tracker_config(sensors), name="+".join(sensors))
+        tracker = Tracker.from_config(autoferry_tracker_config(sensors), name="+".join(sensors))
 
         def process(scan):
             tracker.update(scan)
 
         def estimates(stamp):
-            return {t.track_id: x[:2] for t, x, _ in tracker.predicted(stamp)}
+            return {t.track_id: t.x[:2] for t in tracker.predicted(stamp)}
 
         return process, estimates
     if mode == "phase_two":
-        trackers = {s: Tracker(autoferry_tracker_config([s]), name=s) for s in sensors}
+        trackers = {s: Tracker.from_config(autoferry_tracker_config([s]), name=s) for s in sensors}
         fusion = TrackFusion(fusion_config or autoferry_fusion_config(), POSITION_SENSORS & set(sensors))
 
         def process(scan):
@@ -149,7 +150,7 @@ def detection_precision_recall(scenario: AutoferryScenario) -> dict:
             else:
                 rel = T - scan.origin[None]
                 tb = np.arctan2(rel[:, 1], rel[:, 0])
-                diff = (scan.z[:, :1] - tb[None] + np.pi) % (2 * np.pi) - np.pi
+                diff = wrap_angle(scan.z[:, :1] - tb[None])
                 match = np.abs(diff) < BEARING_MATCH_RAD
             tp += int(match.any(1).sum())
             fp += int((~match.any(1)).sum())
@@ -174,11 +175,11 @@ def track_hit_rates(
     that lived longer than ``long_s`` are taken as targets, those that died within ``short_s``
     as clutter. Returns ``{"long": (hit rate, scans), "short": (hit rate, scans)}``, the
     estimates of the detection probability and the clutter hit probability that
-    :class:`~seawatch.tracking.config.FusionConfig` uses for ``confirmation="evidence"``.
+    :class:`~seawatch.config.tracking.FusionConfig` uses for ``confirmation="evidence"``.
     """
     sums = {"long": [0, 0], "short": [0, 0]}
     for scenario in scenarios:
-        tracker = Tracker(autoferry_tracker_config([sensor]), name=sensor)
+        tracker = Tracker.from_config(autoferry_tracker_config([sensor]), name=sensor)
         seen: dict[int, list] = {}  # id -> [first ns, last ns, hits, updates, confirmed]
         for scan in scenario.scans:
             if scan.sensor != sensor:

@@ -2,9 +2,8 @@
 
 from seawatch.fusion.box_fusion import (
     FusedBox,
-    box_iou,
     fuse_camera_lidar_boxes,
     project_box_3d,
 )
 
-__all__ = ["FusedBox", "box_iou", "fuse_camera_lidar_boxes", "project_box_3d"]
+__all__ = ["FusedBox", "fuse_camera_lidar_boxes", "project_box_3d"]

@@ -20,9 +20,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from seawatch.geometry.boxes import box_iou
 from seawatch.tracking.association import gnn_assign
 
-__all__ = ["FusedBox", "box_iou", "fuse_camera_lidar_boxes", "project_box_3d"]
+__all__ = ["FusedBox", "fuse_camera_lidar_boxes", "project_box_3d"]
 
 
 @dataclass(frozen=True)
@@ -48,19 +49,6 @@ def project_box_3d(camera, corners_optical: np.ndarray) -> np.ndarray | None:
     if u1 <= u0 or v1 <= v0:
         return None
     return np.array([u0, v0, u1, v1])
-
-
-def box_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """IoU matrix of boxes ``(n,4)`` x ``(m,4)``."""
-    a = np.asarray(a, dtype=np.float64).reshape(-1, 4)
-    b = np.asarray(b, dtype=np.float64).reshape(-1, 4)
-    lo = np.maximum(a[:, None, :2], b[None, :, :2])
-    hi = np.minimum(a[:, None, 2:], b[None, :, 2:])
-    inter = np.prod(np.clip(hi - lo, 0, None), axis=2)
-    area_a = np.prod(a[:, 2:] - a[:, :2], axis=1)
-    area_b = np.prod(b[:, 2:] - b[:, :2], axis=1)
-    union = area_a[:, None] + area_b[None] - inter
-    return np.where(union > 0, inter / np.where(union > 0, union, 1.0), 0.0)
 
 
 def fuse_camera_lidar_boxes(

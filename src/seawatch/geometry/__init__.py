@@ -8,8 +8,13 @@ x forward, y left, z up; world ENU; camera optical frame z forward, x right, y d
 * :mod:`.camera`: :class:`PinholeCamera` with the OpenCV distortion model.
 * :mod:`.geodesy`: local tangent planes (ENU/NED), geodesic range/bearing, headings.
 * :mod:`.horizon`: horizon dip, image horizon, flat-water and horizon-offset ranging.
+* :mod:`.angles`: the one angle wrap, :func:`wrap_angle` to ``[-pi, pi)`` (and ``wrap_two_pi``).
+* :mod:`.boxes`: image-box IoU, :func:`box_iou` (two boxes or two sets of boxes).
+* :mod:`.attitude`: the IMU attitude (mount removed) merged into each GNSS fix.
 """
 
+from seawatch.geometry.angles import wrap_angle, wrap_two_pi
+from seawatch.geometry.boxes import box_iou
 from seawatch.geometry.camera import PinholeCamera
 from seawatch.geometry.geodesy import (
     LocalTangentPlane,
@@ -45,6 +50,7 @@ __all__ = [
     "EARTH_RADIUS_M",
     "OPTICAL_FROM_BODY_ROTATION",
     "STANDARD_REFRACTION_COEFFICIENT",
+    "box_iou",
     "HorizonLine",
     "LocalTangentPlane",
     "PinholeCamera",
@@ -65,5 +71,7 @@ __all__ = [
     "range_bearing_on_water",
     "range_from_horizon_offset",
     "range_sigma_from_pixel_sigma",
+    "wrap_angle",
+    "wrap_two_pi",
     "yaw_enu_to_bearing",
 ]

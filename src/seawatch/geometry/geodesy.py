@@ -31,6 +31,7 @@ import numpy as np
 from pyproj import Geod, Transformer
 
 from seawatch.geometry._checks import finite_array, finite_scalar
+from seawatch.geometry.angles import wrap_angle, wrap_two_pi
 
 __all__ = [
     "LocalTangentPlane",
@@ -43,7 +44,6 @@ __all__ = [
 ]
 
 _GEOD = Geod(ellps="WGS84")
-_TWO_PI = 2.0 * np.pi
 
 
 @lru_cache(maxsize=1)
@@ -150,7 +150,7 @@ def range_bearing(lat1_deg, lon1_deg, lat2_deg, lon2_deg):
     lon2 = finite_array("lon2_deg", lon2_deg)
     lat1, lon1, lat2, lon2 = np.broadcast_arrays(lat1, lon1, lat2, lon2)
     azimuth_deg, _, distance = _GEOD.inv(lon1, lat1, lon2, lat2)
-    bearing = _wrap_2pi(np.radians(np.asarray(azimuth_deg, dtype=np.float64)))
+    bearing = wrap_two_pi(np.radians(np.asarray(azimuth_deg, dtype=np.float64)))
     distance = np.asarray(distance, dtype=np.float64)
     bearing = np.where(distance == 0.0, 0.0, bearing)
     return _out(distance, bearing)
@@ -202,23 +202,17 @@ def offset_111km_error_m(lat_deg, distance_m, bearing_rad):
     return error
 
 
-def _wrap_2pi(angle):
-    wrapped = np.mod(angle, _TWO_PI)
-    # np.mod of a tiny negative number rounds to exactly 2 pi; the interval is half open.
-    return np.where(wrapped >= _TWO_PI, 0.0, wrapped)
-
-
 def bearing_ned_to_enu_yaw(bearing_rad):
     """Compass bearing (clockwise from true north) -> ENU yaw (counter-clockwise from east).
 
     ``yaw = pi/2 - bearing``, wrapped to [-pi, pi). North (0) -> pi/2, east (pi/2) -> 0.
     """
     bearing = finite_array("bearing_rad", bearing_rad)
-    yaw = _wrap_2pi(0.5 * np.pi - bearing + np.pi) - np.pi
+    yaw = wrap_angle(0.5 * np.pi - bearing)
     return np.asarray(yaw)[()]
 
 
 def yaw_enu_to_bearing(yaw_rad):
     """ENU yaw (counter-clockwise from east) -> compass bearing clockwise from north, [0, 2 pi)."""
     yaw = finite_array("yaw_rad", yaw_rad)
-    return np.asarray(_wrap_2pi(0.5 * np.pi - yaw))[()]
+    return np.asarray(wrap_two_pi(0.5 * np.pi - yaw))[()]

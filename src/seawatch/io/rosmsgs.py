@@ -1,7 +1,8 @@
 """ROS 2 message definitions and conversions between seawatch messages and ROS messages.
 
-Both directions live here so that the recorder (``seawatch.sim.recorder``) and the bag reader
-(``seawatch.io.bag``) share one definition of every mapping. (De)serialisation uses the
+Both directions live here so that the simulator's recorder (``sim/recorder.py``, which imports
+this module; nothing here imports the simulator) and the bag reader (``seawatch.io.bag``) share
+one definition of every mapping. (De)serialisation uses the
 `rosbags` typestore (``Stores.ROS2_HUMBLE``) extended with the two custom types below;
 :func:`typestore` returns it.
 

@@ -39,6 +39,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from seawatch.geometry.angles import wrap_angle
 from seawatch.geometry.geodesy import (
     LocalTangentPlane,
     destination,
@@ -194,7 +195,7 @@ class PerceptionMap:
         r = float(np.hypot(*d))
         if r > self.config.view_range_m * 0.9 or r < self.config.view_min_range_m:
             return False
-        rel = (math.atan2(d[1], d[0]) - heading + math.pi) % (2 * math.pi) - math.pi
+        rel = wrap_angle(math.atan2(d[1], d[0]) - heading)
         return abs(rel) < math.radians(self.config.view_half_angle_deg) * 0.85
 
     def _upsert(self, o: MapObservation, lat: float, lon: float, east: float, north: float) -> bool:

@@ -1,24 +1,13 @@
-"""The pipeline: stages registered by name, wired from the config, run over a message stream."""
+"""The pipeline: one run from sources to sinks, wired from the validated config.
 
-from seawatch.pipeline.registry import (
-    Stage,
-    StageFactory,
-    get_stage_factory,
-    register_stage,
-    registered_stages,
-)
-from seawatch.pipeline.runner import Chain, ListSink, PipelineRunner, RunSummary, Sink, StageStats
+:func:`process_bag` runs every sensor chain of a platform on one recording
+(:mod:`.run`); the parts: the intake guard (:mod:`.intake`), the per-sensor chains
+(:mod:`.chains`), the sinks (:mod:`.sinks`) and the typed ``summary.json``
+(:mod:`.summary`); :mod:`.bench` measures it, :mod:`.closed_loop` runs perception, map and
+planner around the simulated boat. See ``docs/ARCHITECTURE.md``.
+"""
 
-__all__ = [
-    "Chain",
-    "ListSink",
-    "PipelineRunner",
-    "RunSummary",
-    "Sink",
-    "Stage",
-    "StageFactory",
-    "StageStats",
-    "get_stage_factory",
-    "register_stage",
-    "registered_stages",
-]
+from seawatch.pipeline.run import RunOptions, RunResult, process_bag
+from seawatch.pipeline.summary import RunSummary
+
+__all__ = ["RunOptions", "RunResult", "RunSummary", "process_bag"]

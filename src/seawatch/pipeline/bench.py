@@ -2,9 +2,11 @@
 
 A fixed mission (the ``harbor`` preset with every sensor of the ``simulated`` platform, seed 1,
 30 s by default) is simulated once into a cache folder (``<cache>/harbor-s<seed>-<duration>s.mcap``,
-reused while it exists), then processed by :func:`seawatch.pipeline.end_to_end.process_bag`
-with the run's default options (the *workers* run: reader and camera chain in child processes) and, as the peer measured in the same
-call, with the reader and the camera chain inline in one process (the *sequential* run). Reported per stage: calls,
+reused while it exists), then processed by :func:`seawatch.pipeline.run.process_bag`
+with the run's default options (the *default* run: execution mode ``auto``, which takes child
+processes for the reader and the camera chain when the machine has 1.5 cores free, else one
+process) and, as the peer measured in the same call, the other mode (*sequential*: everything
+in one process, or *workers*: child processes). Reported per stage: calls,
 total wall seconds and mean milliseconds per call; per run: wall seconds, setup seconds
 (imports, config, detectors) and the real-time factor (stream seconds / wall seconds, with and
 without the setup); CPU seconds of the main process (all threads) and of its worker processes
@@ -45,31 +47,39 @@ def bench_bag(cache_dir: Path, duration_s: float = 30.0, seed: int = 1, progress
 def run_bench(cache_dir: Path, out_json: Path | None = None, duration_s: float = 30.0, seed: int = 1,
               sequential_peer: bool = True, progress: bool = False, **overrides) -> dict:
     """Simulate (once) and process the bench mission; returns (and writes) the bench JSON."""
-    from seawatch.pipeline.end_to_end import RunOptions, process_bag
+    from seawatch.pipeline.run import RunOptions, execution_mode, process_bag
 
     t0 = time.perf_counter()
     bag = bench_bag(cache_dir, duration_s, seed, progress)
     simulate_s = time.perf_counter() - t0
     runs = {}
-    variants = {"workers": {}}
+    # the default run (execution mode "auto": chosen from the machine) and, as the peer in the
+    # same call, the mode it did not choose
+    variants: dict[str, dict] = {"default": {}}
+    chosen = execution_mode(overrides.get("reader", "auto"))[0]
     if sequential_peer:
-        variants["sequential"] = {"camera_worker": "inline", "reader": "inline"}
+        peer = "sequential" if chosen != "inline" else "workers"
+        mode = "inline" if peer == "sequential" else "process"
+        variants[peer] = {"camera_worker": mode, "reader": mode}
     for name, extra in variants.items():
         out = Path(cache_dir) / f"run-{name}"
         options = RunOptions(progress=progress, **{**overrides, **extra})
         result = process_bag(bag, out, options=options)
         s = result.summary
         runs[name] = {
-            "wall_s": s["wall_seconds"], "setup_s": s["setup_seconds"], "stream_s": s["stream_seconds"],
-            "real_time_factor": s["real_time_factor"],
-            "processing_real_time_factor": s["processing_real_time_factor"],
-            "cpu_seconds": s["cpu_seconds"],
-            "cpu_bound_real_time_factor_2_cores": s["cpu_bound_real_time_factor_2_cores"],
-            "stages": {k: {"calls": s["stage_calls"].get(k, 0), "seconds": v,
-                           "ms_per_call": s["stage_ms_per_call"].get(k)} for k, v in s["stage_seconds"].items()},
-            "options": s["options"], "camera": s["camera"], "errors": s["errors"],
+            "wall_s": s.wall_seconds, "setup_s": s.setup_seconds, "stream_s": s.stream_seconds,
+            "real_time_factor": s.real_time_factor,
+            "processing_real_time_factor": s.processing_real_time_factor,
+            "cpu_seconds": s.cpu_seconds.model_dump() if s.cpu_seconds else None,
+            "cpu_bound_real_time_factor_2_cores": s.cpu_bound_real_time_factor_2_cores,
+            "stages": {k: {"calls": s.stage_calls.get(k, 0), "seconds": v,
+                           "ms_per_call": s.stage_ms_per_call.get(k)} for k, v in s.stage_seconds.items()},
+            "options": s.options.model_dump() if s.options else None,
+            "execution": s.options.execution if s.options else "",
+            "camera": {k: v.model_dump() for k, v in s.camera.items()},
+            "errors": {k: v.model_dump() for k, v in s.errors.items()},
             "scores": {k: {m: v[m] for m in ("gospa_mean", "coverage", "false_tracks", "rmse_m")}
-                       for k, v in s["scores"].items()},
+                       for k, v in s.scores.items()},
         }
     load = os.getloadavg() if hasattr(os, "getloadavg") else None
     report = {"mission": {"preset": "harbor", "seed": seed, "duration_s": duration_s, "bag": str(bag),

@@ -1,6 +1,6 @@
 """The camera chain in a child process: frames in, :class:`CameraResult` out, in order.
 
-``seawatch run`` does the camera chain (:class:`~seawatch.pipeline.camera_chain.CameraChain`) in
+``seawatch run`` does the camera chain (:class:`~seawatch.pipeline.chains.camera_chain.CameraChain`) in
 one worker: a thread of the main process (``RunOptions.camera_worker="thread"``) or, by
 default, this child process (``"process"``): ``python -m seawatch.pipeline.camera_worker``, a
 fresh interpreter, so the chain's NumPy/OpenCV work runs beside the main process's Python work
@@ -29,7 +29,7 @@ __all__ = ["CameraProcess"]
 
 
 class CameraProcess:
-    """A :class:`~seawatch.pipeline.camera_chain.CameraChain` for ``camera_config`` in a child process."""
+    """A :class:`~seawatch.pipeline.chains.camera_chain.CameraChain` for ``camera_config`` in a child process."""
 
     def __init__(self, camera_config, options):
         import queue
@@ -100,7 +100,7 @@ def _child_main() -> None:
     import warnings
 
     warnings.simplefilter("ignore")
-    from seawatch.pipeline.camera_chain import CameraChain
+    from seawatch.pipeline.chains.camera_chain import CameraChain
 
     stdin, stdout = sys.stdin.buffer, sys.stdout.buffer
     chain = None

@@ -12,6 +12,7 @@ from seawatch.planning.missions import (
 )
 from seawatch.planning.sectors import (
     SectorScorer,
+    detections_xy,
     encode_obstacle_distance,
     sector_distances,
     sector_scores,
@@ -19,5 +20,5 @@ from seawatch.planning.sectors import (
 
 __all__ = ["PlanResult", "astar_python", "plan_path", "smooth_path", "choose_velocity", "cpa",
            "velocity_is_clear", "CirclingMission", "Command", "GateMission", "Navigator",
-           "ObstacleFieldMission", "make_mission", "SectorScorer", "encode_obstacle_distance",
-           "sector_distances", "sector_scores"]
+           "ObstacleFieldMission", "make_mission", "SectorScorer", "detections_xy",
+           "encode_obstacle_distance", "sector_distances", "sector_scores"]

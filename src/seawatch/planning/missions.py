@@ -38,6 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from seawatch.geometry.angles import wrap_angle
 from seawatch.mapping.grid import rasterize_circles
 from seawatch.mapping.perception_map import PerceptionMap
 from seawatch.planning.astar import PlanResult, plan_path, segment_free
@@ -53,10 +54,6 @@ class Command:
     waypoint: tuple[float, float] | None = None
     done: bool = False
     note: str = ""
-
-
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2 * math.pi) - math.pi
 
 
 def _free_goal(grid, goal: np.ndarray, tolerance_m: float):
@@ -188,7 +185,7 @@ class Navigator:
         target = self._carrot(pos)
         heading = math.atan2(target[1] - pos[1], target[0] - pos[0])
         # slow down for sharp turns and near the goal
-        turn = abs(_wrap(heading - yaw))
+        turn = abs(wrap_angle(heading - yaw))
         speed *= max(0.35, math.cos(min(turn, math.pi / 2)))
         speed = min(speed, max(0.6, 0.5 * float(np.hypot(*(goal - pos)))))
         if self.scale < 1.0:  # only a plan with reduced radii exists: a tight spot, go slowly
@@ -250,12 +247,12 @@ class Navigator:
         if len(inside):
             k = int(inside[np.argmin(clear[inside])])
             away = math.atan2(-rel[k, 1], -rel[k, 0])
-            dev = _wrap(heading - away)
+            dev = wrap_angle(heading - away)
             max_dev = math.acos(self.escape_min_outward)
             if abs(dev) > max_dev:
                 heading = away + math.copysign(max_dev, dev)
             speed = min(speed, self.min_speed_mps)
-            if yaw is not None and math.cos(_wrap(yaw - away)) < 0.0:
+            if yaw is not None and math.cos(wrap_angle(yaw - away)) < 0.0:
                 speed = 0.0
             note = " escape"
         # distance to the first inflated disc along the commanded heading and along the
@@ -473,7 +470,7 @@ class CirclingMission:
         on_circle = abs(dist - self.radius_m) < 2.5
         if on_circle or self._last_angle is not None:
             if self._last_angle is not None:
-                self.swept += -_wrap(angle - self._last_angle)  # clockwise positive
+                self.swept += -wrap_angle(angle - self._last_angle)  # clockwise positive
             self._last_angle = angle
         if self.swept >= 2 * math.pi * self.laps:
             self.done = True

@@ -4,8 +4,11 @@ visual-reactive-collision-avoidance, module III ("Navigation output"): rather th
 obstacles individually, divide the view into sectors; each identified obstacle contributes to
 the score of its sectors in a weighted average, and regions that score consistently over an
 interval are threatening. Here an obstacle covers the sectors its safety circle subtends, its
-weight is ``1 - r / max_range`` (near obstacles count more), and :class:`SectorScorer`
-averages exponentially over time (the "consistently appear over an interval" of the slides).
+weight is ``1 - r / max_range`` (near obstacles count more; times the detection score when
+one is given), and :class:`SectorScorer` averages exponentially over time (the "consistently
+appear over an interval" of the slides). This is the one sector scorer: camera detections
+(:class:`seawatch.types.Detection` with a position, or a bearing and a range) go in through
+:meth:`SectorScorer.update_detections` (:func:`detections_xy`).
 
 The same sectors, as the nearest distance per sector, are what ArduPilot's proximity library
 reads from MAVLink ``OBSTACLE_DISTANCE`` (#330, common.xml): 72 ``uint16`` distances in cm,
@@ -23,7 +26,7 @@ import struct
 
 import numpy as np
 
-__all__ = ["sector_scores", "SectorScorer", "sector_distances", "encode_obstacle_distance",
+__all__ = ["sector_scores", "SectorScorer", "detections_xy", "sector_distances", "encode_obstacle_distance",
            "obstacle_distance_pymavlink", "OBSTACLE_DISTANCE_ID", "OBSTACLE_DISTANCE_CRC_EXTRA"]
 
 OBSTACLE_DISTANCE_ID = 330
@@ -44,26 +47,54 @@ def _relative_bearings(rel_xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def sector_scores(rel_xy, radii_m=None, n_sectors: int = 16, fov_deg: float = 90.0,
-                  max_range_m: float = 50.0) -> np.ndarray:
+                  max_range_m: float = 50.0, weights=None) -> np.ndarray:
     """Score in [0, 1] per sector (index 0 = leftmost, bearings clockwise from the bow) of the
     obstacles at ``rel_xy`` (``base_link``), each covering the sectors its ``radii_m`` circle
-    subtends, weighted ``1 - range / max_range``; the score is the largest weight in a sector."""
+    subtends, weighted ``1 - range / max_range`` (times ``weights``, e.g. detection scores in
+    [0, 1], when given); the score is the largest weight in a sector."""
     bearing, rng = _relative_bearings(rel_xy)
     radii = np.zeros(len(rng)) if radii_m is None else np.asarray(radii_m, float).reshape(-1)
+    factors = np.ones(len(rng)) if weights is None else np.asarray(weights, float).reshape(-1)
     edges = _sector_edges(n_sectors, fov_deg)
     scores = np.zeros(n_sectors)
-    for b, r, rad in zip(bearing, rng, radii, strict=True):
+    for b, r, rad, factor in zip(bearing, rng, radii, factors, strict=True):
         if r > max_range_m:
             continue
         half = 90.0 if r <= rad else math.degrees(math.asin(min(1.0, rad / max(r, 1e-6))))
-        w = 1.0 - max(0.0, r - rad) / max_range_m
+        w = factor * (1.0 - max(0.0, r - rad) / max_range_m)
         hit = (edges[1:] >= b - half) & (edges[:-1] <= b + half)
         scores[hit] = np.maximum(scores[hit], w)
     return scores
 
 
+def detections_xy(detections) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``base_link`` ``(x, y)`` ``(k, 2)``, radius ``(k,)`` and score ``(k,)`` of detections
+    (:class:`seawatch.types.Detection` or alike, in ``base_link``): the position where there is
+    one, else ``range_m`` along ``bearing`` (counter-clockwise from the bow); the radius is half
+    the larger horizontal ``size`` (0 without one). A bearing without a range places nothing
+    (the scores weight by range)."""
+    xy, radii, scores = [], [], []
+    for d in detections:
+        position = getattr(d, "position", None)
+        if position is not None:
+            xy.append((float(position[0]), float(position[1])))
+        else:
+            bearing, rng = getattr(d, "bearing", None), getattr(d, "range_m", None)
+            if bearing is None or rng is None:
+                continue
+            xy.append((rng * math.cos(bearing), rng * math.sin(bearing)))
+        size = getattr(d, "size", None)
+        radii.append(0.0 if size is None else 0.5 * float(max(size[0], size[1])))
+        scores.append(float(getattr(d, "score", 1.0)))
+    return np.array(xy, float).reshape(-1, 2), np.array(radii, float), np.array(scores, float)
+
+
 class SectorScorer:
-    """Exponential average of :func:`sector_scores` over time (``time_constant_s``)."""
+    """Exponential average of :func:`sector_scores` over time (``time_constant_s``).
+
+    ``update(t_s, rel_xy, radii_m, weights)`` takes obstacle positions; ``update_detections``
+    takes one frame's detections (stamps in ns, durations from them, never frame counts).
+    """
 
     def __init__(self, n_sectors: int = 16, fov_deg: float = 90.0, max_range_m: float = 50.0,
                  time_constant_s: float = 1.0) -> None:
@@ -72,12 +103,17 @@ class SectorScorer:
         self.scores = np.zeros(n_sectors)
         self._t: float | None = None
 
-    def update(self, t_s: float, rel_xy, radii_m=None) -> np.ndarray:
-        now = sector_scores(rel_xy, radii_m, self.n_sectors, self.fov_deg, self.max_range_m)
+    def update(self, t_s: float, rel_xy, radii_m=None, weights=None) -> np.ndarray:
+        now = sector_scores(rel_xy, radii_m, self.n_sectors, self.fov_deg, self.max_range_m, weights)
         a = 1.0 if self._t is None else 1.0 - math.exp(-max(0.0, t_s - self._t) / self.time_constant_s)
         self.scores = (1 - a) * self.scores + a * now
         self._t = t_s
         return self.scores
+
+    def update_detections(self, stamp_ns: int, detections) -> np.ndarray:
+        """One frame's detections (see :func:`detections_xy`), weighted by their scores."""
+        xy, radii, scores = detections_xy(detections)
+        return self.update(int(stamp_ns) * 1e-9, xy, radii, scores)
 
 
 def sector_distances(rel_xy, radii_m=None, n_sectors: int = 72, fov_deg: float = 360.0,

@@ -1,10 +1,14 @@
 """Point-cloud stages: filters, Euclidean clustering, land masking, obstacle boxes/hulls,
 marine radar spokes to clouds. See docs/pointcloud.md.
-
-Importing this package registers the pipeline stages of :mod:`.stages`.
 """
 
-from seawatch.pointcloud import stages  # noqa: F401  (registers the stages)
+from seawatch.config.processing import (
+    ChartMaskConfig,
+    HullBox,
+    LandPolygon,
+    LidarProcessingConfig,
+    RadarProcessingConfig,
+)
 from seawatch.pointcloud.chain import (
     ChainResult,
     LidarObstacleDetector,
@@ -13,13 +17,6 @@ from seawatch.pointcloud.chain import (
     filter_lidar_cloud,
 )
 from seawatch.pointcloud.clustering import cluster_indices, euclidean_cluster_labels
-from seawatch.pointcloud.config import (
-    ChartMaskConfig,
-    HullBox,
-    LandPolygon,
-    LidarProcessingConfig,
-    RadarProcessingConfig,
-)
 from seawatch.pointcloud.filters import (
     azimuth_mask,
     finite_mask,

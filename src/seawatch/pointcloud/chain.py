@@ -25,8 +25,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from seawatch.config.processing import LidarProcessingConfig, RadarProcessingConfig
 from seawatch.pointcloud.clustering import euclidean_cluster_labels
-from seawatch.pointcloud.config import LidarProcessingConfig, RadarProcessingConfig
 from seawatch.pointcloud.filters import (
     azimuth_mask,
     radius_outlier_mask,

@@ -26,6 +26,8 @@ import math
 import numpy as np
 from scipy.spatial import cKDTree
 
+from seawatch.geometry.angles import wrap_angle
+
 __all__ = [
     "finite_mask",
     "range_mask",
@@ -66,7 +68,7 @@ def azimuth_mask(xyz, limit_rad: float, centre_rad: float = 0.0) -> np.ndarray:
     if limit_rad >= math.pi:
         return finite_mask(p)
     az = np.arctan2(p[:, 1], p[:, 0]) - centre_rad
-    az = (az + math.pi) % (2 * math.pi) - math.pi
+    az = wrap_angle(az)
     with np.errstate(invalid="ignore"):
         return np.abs(az) <= limit_rad
 

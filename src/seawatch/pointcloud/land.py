@@ -63,7 +63,7 @@ class ChartMask:
 
     @classmethod
     def from_config(cls, chart, origin: LocalTangentPlane | None = None) -> ChartMask:
-        """From a :class:`~seawatch.pointcloud.config.ChartMaskConfig`."""
+        """From a :class:`~seawatch.config.processing.ChartMaskConfig`."""
         enu, geo = [], []
         for poly in chart.polygons:
             (geo if poly.geodetic else enu).append(np.asarray(poly.vertices, float))

@@ -313,9 +313,20 @@ def _start_ns(record: RunRecord) -> int:
     return int(min(stamps)) if stamps else 0
 
 
+def _summary_dict(record: RunRecord) -> dict[str, Any]:
+    """The record's summary as a mapping: a :class:`~seawatch.pipeline.summary.RunSummary` (read by
+    its fields) or the plain dict of an older record."""
+    summary = record.summary
+    if summary is None:
+        return {}
+    if hasattr(summary, "model_dump"):
+        return summary.model_dump(mode="json")
+    return dict(summary)
+
+
 def _header(record: RunRecord) -> str:
     rtf = record.duration_s / record.wall_s if record.wall_s > 0 and record.duration_s > 0 else None
-    summary = record.summary or {}
+    summary = _summary_dict(record)
     kpis = [("recording", _duration(record.duration_s) if record.duration_s > 0 else "\u2013"),
             ("wall time", _duration(record.wall_s) if record.wall_s > 0 else "\u2013"),
             ("real-time factor", f"{rtf:.2f}\u00d7" if rtf is not None else "\u2013"),
@@ -331,7 +342,7 @@ def _header(record: RunRecord) -> str:
 
 
 def _warnings(record: RunRecord) -> str:
-    summary = record.summary or {}
+    summary = _summary_dict(record)
     items = []
     for entry in summary.get("degraded_sensors") or []:
         if isinstance(entry, Mapping):
@@ -468,7 +479,7 @@ def _summary(record: RunRecord) -> str:
     of dicts as tables side by side; anything deeper as JSON in a closed ``<details>``."""
     head = '<section id="summary"><h2>Run summary</h2>'
     skip = _SHOWN_ELSEWHERE | ({"evaluation"} if record.evaluation else set())
-    summary = {k: v for k, v in (record.summary or {}).items() if k not in skip}
+    summary = {k: v for k, v in _summary_dict(record).items() if k not in skip}
     if not summary:
         return head + _na("the run wrote no summary") + "</section>"
     scalars = {k: ("none" if isinstance(v, Mapping | list | tuple) else v) for k, v in summary.items()

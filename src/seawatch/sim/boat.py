@@ -16,6 +16,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from seawatch.geometry.angles import wrap_angle
+
 __all__ = ["BoatParams", "BoatModel"]
 
 
@@ -59,7 +61,7 @@ class BoatModel:
         u_cmd = min(max(speed_cmd_mps, 0.0), p.max_speed_mps)
         rmax = math.radians(p.max_turn_rate_deg_s)
         for _ in range(n):
-            err = (heading_cmd_rad - self.yaw + math.pi) % (2 * math.pi) - math.pi
+            err = wrap_angle(heading_cmd_rad - self.yaw)
             r_cmd = max(-rmax, min(rmax, p.heading_gain_per_s * err))
             du = max(-p.max_accel_mps2, min(p.max_accel_mps2, (u_cmd - self.u) / p.surge_time_constant_s))
             self.u = min(max(self.u + du * h, 0.0), p.max_speed_mps)

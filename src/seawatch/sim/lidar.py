@@ -46,6 +46,7 @@ import math
 import numpy as np
 
 from seawatch.config import LidarConfig
+from seawatch.geometry.angles import wrap_angle
 from seawatch.sim.raycast import NO_HIT, SEA_ID, Scene, frame_rng, sensor_base_key
 from seawatch.sim.sensors import SimSample
 from seawatch.sim.world import SEA_STATES
@@ -105,7 +106,7 @@ class LidarSimulator:
                                                  config.channels))
         n_columns = int(round(360.0 / config.azimuth_resolution_deg))
         columns = np.arange(n_columns)
-        azimuth = (math.pi - 2 * math.pi * columns / n_columns + math.pi) % (2 * math.pi) - math.pi
+        azimuth = wrap_angle(math.pi - 2 * math.pi * columns / n_columns)
         keep = np.abs(azimuth) <= math.radians(config.azimuth_limit_deg) + 1e-9
         self.n_columns = n_columns
         self.column_azimuths = azimuth[keep]

@@ -40,6 +40,7 @@ from datetime import UTC, datetime
 import numpy as np
 
 from seawatch.config import AisConfig, GnssConfig, ImuConfig
+from seawatch.geometry.angles import wrap_angle
 from seawatch.geometry.geodesy import LocalTangentPlane, yaw_enu_to_bearing
 from seawatch.sim.raycast import frame_rng, sensor_base_key, sensor_velocity
 from seawatch.sim.sensors import SimSample
@@ -266,7 +267,7 @@ class GnssSimulator:
         lat, lon, alt = self.plane.enu_to_geodetic(*measured)
         own = self.world.ownship(t)
         roll, pitch, yaw = np.array([own.roll, own.pitch, own.yaw]) + rng.normal(0.0, 1.0, 3) * self.attitude_sigma
-        yaw = (yaw + math.pi) % (2 * math.pi) - math.pi
+        yaw = wrap_angle(yaw)
         nav = NavState(
             self.world.stamp_ns(t), self.name, self.frame_id, float(lat), float(lon), float(alt),
             roll=float(roll), pitch=float(pitch), yaw=float(yaw),

@@ -8,7 +8,7 @@
 ``open-sea``        vessels out to 1 km, for radar and long-range camera
 ``floating-waste``  plastic bottles within 30 m (the RISFNet setting)
 
-``build_preset(name, seed)`` returns a :class:`~seawatch.sim.scenario.Scenario`; the same name
+``build_preset(name, seed)`` returns a :class:`~seawatch.config.scenario.Scenario`; the same name
 and seed always give the same scenario. The own ship starts at the origin heading north
 (ENU yaw 90 degrees) unless stated otherwise.
 """
@@ -20,7 +20,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from seawatch.sim.scenario import Scenario, parse_scenario
+from seawatch.config.scenario import Scenario, parse_scenario
 from seawatch.sim.world import stream_rng
 
 __all__ = ["PRESETS", "PRESET_DESCRIPTIONS", "build_preset", "preset_names"]

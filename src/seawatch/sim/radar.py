@@ -57,6 +57,7 @@ import numpy as np
 import scipy.fft
 
 from seawatch.config import MarineRadarConfig
+from seawatch.geometry.angles import wrap_angle
 from seawatch.sim.objects import ObjectType
 from seawatch.sim.raycast import (
     Scene,
@@ -142,10 +143,6 @@ def _scatterers(otype: ObjectType, spacing_m: float = 1.0) -> _Scatterers:
                        block_top)
 
 
-def _wrap(angle):
-    return (angle + np.pi) % (2 * np.pi) - np.pi
-
-
 def _value_noise(x: np.ndarray, y: np.ndarray, cell_m: float, key: int) -> np.ndarray:
     """Smooth deterministic noise in [0, 1) over the plane (bilinear value noise)."""
     gx, gy = x / cell_m, y / cell_m
@@ -213,7 +210,7 @@ class MarineRadarSimulator:
         self.cell_m = config.range_resolution_m
         self.spoke_step = 2 * math.pi / s_count
         clockwise = math.radians(config.azimuth_offset_deg) + self.spoke_step * np.arange(s_count)
-        self.azimuths = _wrap(-clockwise)
+        self.azimuths = wrap_angle(-clockwise)
         self.spoke_offsets_s = np.arange(s_count) * (self.revolution_s / s_count)
         self.beamwidth = math.radians(config.horizontal_beamwidth_deg)
         self.beam_half_spokes = int(math.ceil(_BEAM_SPAN * self.beamwidth / self.spoke_step)) + 1
@@ -358,12 +355,12 @@ class MarineRadarSimulator:
                 pos, _ = scene.object_poses(spoke_times[s_cross:s_cross + 1])
                 rel = pos[i, 0, :2] - ant_xy[s_cross]
                 bearing = math.atan2(rel[1], rel[0])
-                err = _wrap(look[s_cross] - bearing)
+                err = wrap_angle(look[s_cross] - bearing)
                 s_cross = int(round(s_cross + err / self.spoke_step)) % S
             pos, yaw = scene.object_poses(spoke_times[s_cross:s_cross + 1])
             rel = pos[i, 0, :2] - ant_xy[s_cross]
             dist = float(np.hypot(*rel))
-            bearing_radar = float(_wrap(math.atan2(rel[1], rel[0]) - (look[s_cross] - self.azimuths[s_cross])))
+            bearing_radar = float(wrap_angle(math.atan2(rel[1], rel[0]) - (look[s_cross] - self.azimuths[s_cross])))
             entry = {"id": int(oid), "type": otype.name, "range_m": dist, "bearing": bearing_radar,
                      "spoke": s_cross, "time": float(spoke_times[s_cross]), "rcs_m2": otype.rcs_m2,
                      "top_m": scat.top_m, "xy_radar": [dist * math.cos(bearing_radar), dist * math.sin(bearing_radar)]}
@@ -385,7 +382,7 @@ class MarineRadarSimulator:
             wy = p_obj[None, :, 1] + s[None] * off[:, 0:1] + c[None] * off[:, 1:2]
             dx, dy = wx - ant_xy[spokes, 0][None], wy - ant_xy[spokes, 1][None]
             r = np.hypot(dx, dy)  # (m, W)
-            dtheta = _wrap(look[spokes][None] - np.arctan2(dy, dx))
+            dtheta = wrap_angle(look[spokes][None] - np.arctan2(dy, dx))
             gain = self._beam(dtheta) * (np.abs(dtheta) <= _BEAM_SPAN * self.beamwidth)
             if scat.isotropic:
                 share = np.ones_like(r)

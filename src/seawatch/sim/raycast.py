@@ -49,6 +49,7 @@ from functools import cache
 
 import numpy as np
 
+from seawatch.geometry.angles import wrap_angle
 from seawatch.sim.objects import ObjectType, Primitive
 
 __all__ = [
@@ -549,7 +550,7 @@ class Scene:
             return buckets.order
         az_a = math.atan2(a[1] - c2[1], a[0] - c2[0])
         az_b = math.atan2(b[1] - c2[1], b[0] - c2[0])
-        da = (az_b - az_a + math.pi) % (2 * math.pi) - math.pi
+        da = wrap_angle(az_b - az_a)
         lo = az_a if da >= 0 else az_b
         widen = math.asin(min(1.0, spread / max(dist, 1e-9))) if spread > 0 else 0.0
         return buckets.rays_between(lo - widen, lo + abs(da) + widen)

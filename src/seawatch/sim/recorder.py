@@ -56,6 +56,7 @@ import numpy as np
 from mcap.writer import CompressionType, Writer
 
 import seawatch
+from seawatch.config.scenario import scenario_to_yaml
 from seawatch.geometry.transforms import RigidTransform, camera_optical_from_body
 from seawatch.io import rosmsgs
 from seawatch.io.bag import (
@@ -68,7 +69,6 @@ from seawatch.io.bag import (
     mask_topic,
     truth_topic,
 )
-from seawatch.sim.scenario import scenario_to_yaml
 from seawatch.sim.sensors import SensorSimulator, SimSample
 from seawatch.types import AisSentence, CameraFrame, ImuSample, NavState, PointCloud, RadarSweep
 
@@ -492,7 +492,7 @@ def record(world, out_path, sensors: Sequence[SensorSimulator] | None = None,
     interrupted = False
     try:
         scenario_yaml = scenario_to_yaml(world.scenario)
-        config_json = world.config.model_dump_json()
+        config_json = world.config.compact_json()
         bag.metadata(METADATA_NAME, {
             "scenario_yaml": scenario_yaml,
             "platform_config_json": config_json,

@@ -1,6 +1,6 @@
 """The simulated world: own ship, objects, land and sea, evaluated at any time.
 
-Input: a :class:`~seawatch.sim.scenario.Scenario` and the platform config it names.
+Input: a :class:`~seawatch.config.scenario.Scenario` and the platform config it names.
 Output: for any time ``t`` (seconds since the scenario start; stamps are
 ``epoch_ns + round(t * 1e9)``), the own ship's pose with wave-induced roll, pitch and heave
 (:class:`OwnshipState`), every object's pose and velocity (:class:`ObjectsState`), the land
@@ -26,9 +26,10 @@ from pathlib import Path
 import numpy as np
 
 from seawatch.config import SeawatchConfig, load_config
+from seawatch.config.scenario import Motion, Scenario
+from seawatch.geometry.angles import wrap_angle
 from seawatch.geometry.transforms import RigidTransform
 from seawatch.sim.objects import ObjectType, object_type
-from seawatch.sim.scenario import Motion, Scenario
 
 __all__ = [
     "SEA_STATES",
@@ -174,7 +175,7 @@ def _follow_waypoints(x: float, y: float, yaw: float, speed: float, waypoints, m
                 target += 1
             else:
                 desired = math.atan2(ty - y, tx - x)
-                err = (desired - yaw + math.pi) % (2 * math.pi) - math.pi
+                err = wrap_angle(desired - yaw)
                 yaw += max(-max_rate * dt, min(max_rate * dt, err))
         x += speed * math.cos(yaw) * dt
         y += speed * math.sin(yaw) * dt
@@ -269,7 +270,7 @@ class World:
         return float(np.sum(amp * np.sin(arg))), float(np.sum(amp * omega * np.cos(arg)))
 
     def set_ownship_provider(self, provider) -> None:
-        """Drive the own ship externally (closed-loop simulation, :mod:`seawatch.sim.closed_loop`).
+        """Drive the own ship externally (closed-loop simulation, :mod:`seawatch.pipeline.closed_loop`).
 
         ``provider(t) -> (x_m, y_m, yaw_rad, yaw_rate_rad_s, speed_mps)`` (ENU, yaw counter-
         clockwise from east) replaces the scenario's waypoint path in :meth:`ownship`; the

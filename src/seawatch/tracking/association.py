@@ -5,6 +5,9 @@ Hungarian solver never pairs a track with a detection it could not have produced
 asv_perception code assigned first and gated after, which lets one far pair displace a
 feasible one). The solver then finds the minimum-cost assignment among feasible pairs that
 pairs as many tracks as possible; every returned pair is feasible.
+
+:class:`GNNAssociator` is the tracker's data associator (Stone Soup ``GNNWith2DAssignment``)
+over :func:`gnn_assign`.
 """
 
 from __future__ import annotations
@@ -12,10 +15,13 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
+from numpy.typing import NDArray
 from scipy.optimize import linear_sum_assignment
 from scipy.stats import chi2
 
-__all__ = ["chi2_gate_threshold", "gate", "gnn_assign"]
+from seawatch.tracking.base import Assignment, DataAssociator, Hypotheses
+
+__all__ = ["GNNAssociator", "chi2_gate_threshold", "gate", "gnn_assign"]
 
 
 @lru_cache(maxsize=64)
@@ -24,7 +30,12 @@ def chi2_gate_threshold(probability: float, dim: int) -> float:
     return float(chi2.ppf(probability, dim))
 
 
-def gate(mahalanobis_sq: np.ndarray, threshold: float, cost=None, max_cost=None) -> np.ndarray:
+def gate(
+    mahalanobis_sq: NDArray[np.float64],
+    threshold: float,
+    cost: NDArray[np.float64] | None = None,
+    max_cost: float | None = None,
+) -> NDArray[np.bool_]:
     """Boolean ``(n_tracks, n_detections)`` feasibility from the chi-square gate (and cost cap)."""
     feasible = np.isfinite(mahalanobis_sq) & (mahalanobis_sq <= threshold)
     if cost is not None:
@@ -34,7 +45,7 @@ def gate(mahalanobis_sq: np.ndarray, threshold: float, cost=None, max_cost=None)
     return feasible
 
 
-def gnn_assign(cost: np.ndarray, feasible: np.ndarray) -> list[tuple[int, int]]:
+def gnn_assign(cost: NDArray[np.float64], feasible: NDArray[np.bool_]) -> list[tuple[int, int]]:
     """Hungarian assignment on ``cost`` restricted to ``feasible`` pairs -> ``[(track, det)]``.
 
     A pair whose track and detection have no other feasible partner is an isolated component
@@ -65,3 +76,11 @@ def gnn_assign(cost: np.ndarray, feasible: np.ndarray) -> list[tuple[int, int]]:
     keep = sub_feasible[r, c]
     pairs.extend(zip(rows[r[keep]].tolist(), cols[c[keep]].tolist(), strict=True))
     return pairs
+
+
+class GNNAssociator(DataAssociator):
+    """Global nearest neighbour: the minimum-cost assignment among the feasible pairs that
+    pairs as many tracks as possible (:func:`gnn_assign`)."""
+
+    def associate(self, hypotheses: Hypotheses) -> Assignment:
+        return Assignment.from_pairs(gnn_assign(hypotheses.cost, hypotheses.feasible))

@@ -21,7 +21,11 @@ on the Mahalanobis distance is applied before the assignment whatever cost is ch
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
+from typing import Any
+
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
     "COSTS",
@@ -35,7 +39,10 @@ __all__ = [
 ]
 
 
-def small_inverse(S: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+FloatArray = NDArray[np.float64]
+
+
+def small_inverse(S: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Inverse and determinant of stacked ``(..., m, m)`` matrices; closed form for m <= 2."""
     m = S.shape[-1]
     if m == 1:
@@ -50,10 +57,12 @@ def small_inverse(S: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         inv[..., 1, 0] = -c / det
         inv[..., 1, 1] = a / det
         return inv, det
-    return np.linalg.inv(S), np.linalg.det(S)
+    inv_n: FloatArray = np.linalg.inv(S).astype(np.float64, copy=False)
+    det_n: FloatArray = np.linalg.det(S)
+    return inv_n, det_n
 
 
-def _quad(d: np.ndarray, inv: np.ndarray) -> np.ndarray:
+def _quad(d: FloatArray, inv: FloatArray) -> FloatArray:
     m = d.shape[-1]
     if m == 1:
         return d[..., 0] * d[..., 0] * inv[..., 0, 0]
@@ -64,10 +73,11 @@ def _quad(d: np.ndarray, inv: np.ndarray) -> np.ndarray:
             + d0 * d1 * (inv[..., 0, 1] + inv[..., 1, 0])
             + d1 * d1 * inv[..., 1, 1]
         )
-    return np.einsum("...i,...ij,...j->...", d, inv, d)
+    q: FloatArray = np.einsum("...i,...ij,...j->...", d, inv, d)
+    return q
 
 
-def mahalanobis_squared(d, S_t, R):
+def mahalanobis_squared(d: FloatArray, S_t: FloatArray, R: FloatArray) -> FloatArray:
     """``d^T (S_t + R)^-1 d`` for every pair; closed form (no inverse built) for m <= 2."""
     m = d.shape[-1]
     if m == 1:
@@ -83,19 +93,22 @@ def mahalanobis_squared(d, S_t, R):
     return _quad(d, inv)
 
 
-def euclidean_cost(d, S_t, R, **_):
+def euclidean_cost(d: FloatArray, S_t: FloatArray, R: FloatArray, **_unused: Any) -> FloatArray:
     if d.shape[-1] == 2:
         return np.hypot(d[..., 0], d[..., 1])
-    return np.sqrt(np.sum(d * d, axis=-1))
+    norm: FloatArray = np.sqrt(np.sum(d * d, axis=-1))
+    return norm
 
 
-def mahalanobis_cost(d, S_t, R, *, m2=None, **_):
+def mahalanobis_cost(
+    d: FloatArray, S_t: FloatArray, R: FloatArray, *, m2: FloatArray | None = None, **_unused: Any
+) -> FloatArray:
     """``m2``: the squared distance if already computed (the gate computes it anyway)."""
     m2 = mahalanobis_squared(d, S_t, R) if m2 is None else m2
     return np.sqrt(np.maximum(m2, 0.0))
 
 
-def bhattacharyya_cost(d, S_t, R, **_):
+def bhattacharyya_cost(d: FloatArray, S_t: FloatArray, R: FloatArray, **_unused: Any) -> FloatArray:
     S = 0.5 * (S_t[:, None] + R[None])
     inv, det = small_inverse(S)
     _, det_t = small_inverse(S_t)
@@ -103,11 +116,19 @@ def bhattacharyya_cost(d, S_t, R, **_):
     return 0.125 * _quad(d, inv) + 0.5 * np.log(det / np.sqrt(det_t[:, None] * det_r[None]))
 
 
-def hellinger_cost(d, S_t, R, **_):
+def hellinger_cost(d: FloatArray, S_t: FloatArray, R: FloatArray, **_unused: Any) -> FloatArray:
     return np.sqrt(np.clip(1.0 - np.exp(-bhattacharyya_cost(d, S_t, R)), 0.0, 1.0))
 
 
-def range_relative_cost(d, S_t, R, *, predicted_range_m, angular, **_):
+def range_relative_cost(
+    d: FloatArray,
+    S_t: FloatArray,
+    R: FloatArray,
+    *,
+    predicted_range_m: ArrayLike,
+    angular: Sequence[bool],
+    **_unused: Any,
+) -> FloatArray:
     r = np.maximum(np.asarray(predicted_range_m, dtype=np.float64), 1.0)[:, None]
     parts = []
     linear = [i for i, a in enumerate(angular) if not a]
@@ -117,10 +138,12 @@ def range_relative_cost(d, S_t, R, *, predicted_range_m, angular, **_):
     if linear:
         lin = np.sum(d[..., linear] ** 2, axis=-1)
         parts.append(lin / r**2)
-    return np.sqrt(np.sum(parts, axis=0))
+    cost: FloatArray = np.sqrt(np.sum(parts, axis=0))
+    return cost
 
 
-COSTS = {
+#: cost name -> ``cost(d, S_t, R, **keywords) -> (n_tracks, n_detections)``
+COSTS: dict[str, Callable[..., FloatArray]] = {
     "euclidean": euclidean_cost,
     "mahalanobis": mahalanobis_cost,
     "bhattacharyya": bhattacharyya_cost,

@@ -21,6 +21,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from seawatch.geometry.angles import wrap_angle
 
 __all__ = [
     "ConstantVelocity",
@@ -29,15 +32,13 @@ __all__ = [
     "BearingRangeMeasurement",
     "MeasurementModel",
     "kalman_update",
+    "measurement_model",
     "wrap_angle",
 ]
 
 STATE_DIM = 2 * 2
 
-
-def wrap_angle(angle):
-    """Wrap radians to [-pi, pi)."""
-    return (np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi
+FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True)
@@ -46,7 +47,7 @@ class ConstantVelocity:
 
     q_mps2: float = 0.5
 
-    def transition(self, dt_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def transition(self, dt_s: ArrayLike) -> tuple[FloatArray, FloatArray]:
         """``F`` and ``Q`` for each step (``dt_s`` shape ``(n,)``) -> ``(n,4,4)`` each."""
         dt = np.asarray(dt_s, dtype=np.float64).reshape(-1)
         n = dt.shape[0]
@@ -63,7 +64,9 @@ class ConstantVelocity:
             Q[:, i + 2, i + 2] = c
         return F, Q
 
-    def predict(self, x: np.ndarray, P: np.ndarray, dt_s) -> tuple[np.ndarray, np.ndarray]:
+    def predict(
+        self, x: FloatArray, P: FloatArray, dt_s: ArrayLike
+    ) -> tuple[FloatArray, FloatArray]:
         """Predict ``(n,4)`` states and ``(n,4,4)`` covariances by ``dt_s`` seconds each."""
         dt = np.broadcast_to(np.asarray(dt_s, dtype=np.float64), (x.shape[0],))
         F, Q = self.transition(dt)
@@ -80,13 +83,16 @@ class MeasurementModel:
     angular: tuple[bool, ...] = (False, False)
     name: str = "measurement"
 
-    def predict(self, x: np.ndarray, origin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def predict(self, x: FloatArray, origin: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Predicted measurements ``(n, m)`` of states ``x`` ``(n, 4)`` and the Jacobians
+        ``H`` ``(n, m, 4)``, seen from ``origin`` ``(2,)``."""
         raise NotImplementedError
 
-    def residual(self, z: np.ndarray, z_hat: np.ndarray) -> np.ndarray:
+    def residual(self, z: FloatArray, z_hat: FloatArray) -> FloatArray:
+        """``z - z_hat`` (broadcast), angular components wrapped to [-pi, pi)."""
         # Computed component-major (each component a contiguous (n, k) plane, much faster for
         # broadcast pairs than an inner axis of length m) and returned as a (..., m) view.
-        d = np.moveaxis(np.moveaxis(z, -1, 0) - np.moveaxis(z_hat, -1, 0), 0, -1)
+        d: FloatArray = np.moveaxis(np.moveaxis(z, -1, 0) - np.moveaxis(z_hat, -1, 0), 0, -1)
         if not any(self.angular):
             return d
         for i, ang in enumerate(self.angular):
@@ -94,13 +100,13 @@ class MeasurementModel:
                 d[..., i] = wrap_angle(d[..., i])
         return d
 
-    def to_position(self, z: np.ndarray, origin: np.ndarray, default_range_m: float) -> np.ndarray:
+    def to_position(self, z: FloatArray, origin: FloatArray, default_range_m: float) -> FloatArray:
         """A point estimate ``(k,2)`` of each measurement's position (for ranges, clustering)."""
         raise NotImplementedError
 
     def initiate(
-        self, z: np.ndarray, R: np.ndarray, origin: np.ndarray, range_m: float, range_sigma_m: float
-    ) -> tuple[np.ndarray, np.ndarray]:
+        self, z: FloatArray, R: FloatArray, origin: FloatArray, range_m: float, range_sigma_m: float
+    ) -> tuple[FloatArray, FloatArray]:
         """Position ``(2,)`` and its ``(2,2)`` covariance from one measurement."""
         raise NotImplementedError
 
@@ -113,17 +119,21 @@ class PositionMeasurement(MeasurementModel):
     name = "position"
     _H = np.array([[1.0, 0, 0, 0], [0, 1.0, 0, 0]])
 
-    def predict(self, x, origin):
+    def predict(self, x: FloatArray, origin: FloatArray) -> tuple[FloatArray, FloatArray]:
         return x[:, :2].copy(), np.broadcast_to(self._H, (x.shape[0], 2, 4))
 
-    def to_position(self, z, origin, default_range_m):
+    def to_position(self, z: FloatArray, origin: FloatArray, default_range_m: float) -> FloatArray:
         return z[:, :2]
 
-    def initiate(self, z, R, origin, range_m, range_sigma_m):
+    def initiate(
+        self, z: FloatArray, R: FloatArray, origin: FloatArray, range_m: float, range_sigma_m: float
+    ) -> tuple[FloatArray, FloatArray]:
         return z[:2].copy(), R.copy()
 
 
-def _bearing_range_jacobian(x, origin):
+def _bearing_range_jacobian(
+    x: FloatArray, origin: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     dx = x[:, 0] - origin[0]
     dy = x[:, 1] - origin[1]
     r2 = np.maximum(dx * dx + dy * dy, 1e-6)
@@ -138,17 +148,19 @@ class BearingMeasurement(MeasurementModel):
     angular = (True,)
     name = "bearing"
 
-    def predict(self, x, origin):
+    def predict(self, x: FloatArray, origin: FloatArray) -> tuple[FloatArray, FloatArray]:
         dx, dy, r, r2 = _bearing_range_jacobian(x, origin)
         H = np.zeros((x.shape[0], 1, 4))
         H[:, 0, 0] = -dy / r2
         H[:, 0, 1] = dx / r2
         return np.arctan2(dy, dx)[:, None], H
 
-    def to_position(self, z, origin, default_range_m):
+    def to_position(self, z: FloatArray, origin: FloatArray, default_range_m: float) -> FloatArray:
         return origin[None, :2] + default_range_m * np.stack([np.cos(z[:, 0]), np.sin(z[:, 0])], 1)
 
-    def initiate(self, z, R, origin, range_m, range_sigma_m):
+    def initiate(
+        self, z: FloatArray, R: FloatArray, origin: FloatArray, range_m: float, range_sigma_m: float
+    ) -> tuple[FloatArray, FloatArray]:
         theta = float(z[0])
         u = np.array([np.cos(theta), np.sin(theta)])
         v = np.array([-u[1], u[0]])
@@ -164,7 +176,7 @@ class BearingRangeMeasurement(MeasurementModel):
     angular = (True, False)
     name = "bearing_range"
 
-    def predict(self, x, origin):
+    def predict(self, x: FloatArray, origin: FloatArray) -> tuple[FloatArray, FloatArray]:
         dx, dy, r, r2 = _bearing_range_jacobian(x, origin)
         H = np.zeros((x.shape[0], 2, 4))
         H[:, 0, 0] = -dy / r2
@@ -173,10 +185,14 @@ class BearingRangeMeasurement(MeasurementModel):
         H[:, 1, 1] = dy / r
         return np.stack([np.arctan2(dy, dx), r], 1), H
 
-    def to_position(self, z, origin, default_range_m):
-        return origin[None, :2] + z[:, 1:2] * np.stack([np.cos(z[:, 0]), np.sin(z[:, 0])], 1)
+    def to_position(self, z: FloatArray, origin: FloatArray, default_range_m: float) -> FloatArray:
+        u = np.stack([np.cos(z[:, 0]), np.sin(z[:, 0])], 1)
+        pos: FloatArray = origin[None, :2] + z[:, 1:2] * u
+        return pos
 
-    def initiate(self, z, R, origin, range_m, range_sigma_m):
+    def initiate(
+        self, z: FloatArray, R: FloatArray, origin: FloatArray, range_m: float, range_sigma_m: float
+    ) -> tuple[FloatArray, FloatArray]:
         theta, r = float(z[0]), float(z[1])
         u = np.array([np.cos(theta), np.sin(theta)])
         v = np.array([-u[1], u[0]])
@@ -184,7 +200,21 @@ class BearingRangeMeasurement(MeasurementModel):
         return origin[:2] + r * u, P
 
 
-def kalman_update(x, P, residual, H, R):
+MEASUREMENT_MODELS: dict[str, MeasurementModel] = {
+    "position": PositionMeasurement(),
+    "bearing": BearingMeasurement(),
+    "bearing_range": BearingRangeMeasurement(),
+}
+
+
+def measurement_model(kind: str) -> MeasurementModel:
+    """The measurement model of ``kind`` (``position``, ``bearing``, ``bearing_range``)."""
+    return MEASUREMENT_MODELS[kind]
+
+
+def kalman_update(
+    x: FloatArray, P: FloatArray, residual: FloatArray, H: FloatArray, R: FloatArray
+) -> tuple[FloatArray, FloatArray]:
     """Batched (E)KF update with the Joseph form; shapes ``(n,4) (n,4,4) (n,m) (n,m,4) (n,m,m)``."""
     Ht = np.transpose(H, (0, 2, 1))
     S = H @ P @ Ht + R

@@ -38,37 +38,51 @@ its own sensor and the sensor is not silent.
 from __future__ import annotations
 
 import itertools
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
+from seawatch.config.tracking import FusionConfig
 from seawatch.tracking.association import chi2_gate_threshold, gnn_assign
-from seawatch.tracking.config import FusionConfig
 from seawatch.tracking.costs import small_inverse
 from seawatch.tracking.models import ConstantVelocity
-from seawatch.tracking.tracker import best_label
+from seawatch.tracking.state import SensorTrack, best_label
 from seawatch.types import Obstacle
 
 __all__ = ["FusedObstacle", "TrackFusion", "covariance_intersection", "rts_smooth"]
 
+FloatArray = NDArray[np.float64]
+#: per sensor, its live tracks by track id
+Live = dict[str, dict[int, SensorTrack]]
 
-def covariance_intersection(xs: np.ndarray, Ps: np.ndarray, weights=None):
+
+def covariance_intersection(
+    xs: ArrayLike, Ps: ArrayLike, weights: FloatArray | None = None
+) -> tuple[FloatArray, FloatArray]:
     """Fuse ``(n, d)`` estimates with ``(n, d, d)`` covariances by covariance intersection."""
-    xs = np.asarray(xs, dtype=np.float64)
-    Ps = np.asarray(Ps, dtype=np.float64)
-    if len(xs) == 1:
-        return xs[0].copy(), Ps[0].copy()
+    X = np.asarray(xs, dtype=np.float64)
+    Pi = np.asarray(Ps, dtype=np.float64)
+    if len(X) == 1:
+        return X[0].copy(), Pi[0].copy()
     if weights is None:
-        inv_tr = 1.0 / np.trace(Ps, axis1=1, axis2=2)
+        inv_tr = 1.0 / np.trace(Pi, axis1=1, axis2=2)
         weights = inv_tr / inv_tr.sum()
-    infos = np.linalg.inv(Ps)
+    infos = np.linalg.inv(Pi)
     info = np.einsum("i,ijk->jk", weights, infos)
     P = np.linalg.inv(info)
-    x = P @ np.einsum("i,ijk,ik->j", weights, infos, xs)
+    x = P @ np.einsum("i,ijk,ik->j", weights, infos, X)
     return x, 0.5 * (P + P.T)
 
 
-def rts_smooth(xs, Ps, xps, Pps, Fs):
+def rts_smooth(
+    xs: Sequence[FloatArray],
+    Ps: Sequence[FloatArray],
+    xps: Sequence[FloatArray],
+    Pps: Sequence[FloatArray],
+    Fs: Sequence[FloatArray],
+) -> tuple[list[FloatArray], list[FloatArray]]:
     """Rauch-Tung-Striebel smoother. ``xs, Ps``: filtered; ``xps, Pps``: predicted (prior) at
     each step; ``Fs[k]``: transition from step k-1 to k. Returns smoothed ``xs, Ps``."""
     xs_s, Ps_s = [np.array(x) for x in xs], [np.array(P) for P in Ps]
@@ -79,21 +93,37 @@ def rts_smooth(xs, Ps, xps, Pps, Fs):
     return xs_s, Ps_s
 
 
+def _zeros4() -> FloatArray:
+    return np.zeros(4)
+
+
+def _eye4() -> FloatArray:
+    return np.eye(4)
+
+
+#: one fusion step of an obstacle: stamp, x, P, prior x, prior P, transition F
+HistoryEntry = tuple[int, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]
+
+
 @dataclass
 class FusedObstacle:
+    """One fused obstacle: its sources (at most one track per sensor) and fused state."""
+
     obstacle_id: int
-    sources: dict = field(default_factory=dict)  # sensor -> track id
-    x: np.ndarray = field(default_factory=lambda: np.zeros(4))
-    P: np.ndarray = field(default_factory=lambda: np.eye(4))
+    sources: dict[str, int] = field(default_factory=dict)  # sensor -> track id
+    x: FloatArray = field(default_factory=_zeros4)
+    P: FloatArray = field(default_factory=_eye4)
     stamp_ns: int = 0
-    label_best: dict = field(default_factory=dict)
-    size: np.ndarray | None = None
+    label_best: dict[str, float] = field(default_factory=dict)
+    size: FloatArray | None = None
     velocity_source: str | None = None
-    source_updates: dict = field(default_factory=dict)  # sensor -> last update ns fed
-    history: list = field(default_factory=list)  # (stamp, x, P, x_prior, P_prior, F)
-    sensors_ever: set = field(default_factory=set)
+    # sensor -> (track id, last update ns) last fed to the smoother
+    source_updates: dict[str, tuple[int, int]] = field(default_factory=dict)
+    history: list[HistoryEntry] = field(default_factory=list)
+    sensors_ever: set[str] = field(default_factory=set)
     evidence: float = 0.0  # log-likelihood ratio target vs clutter (confirmation="evidence")
-    seen_updates: dict = field(default_factory=dict)  # (sensor, track id) -> updates counted
+    # (sensor, track id) -> updates counted
+    seen_updates: dict[tuple[str, int], int] = field(default_factory=dict)
 
     @property
     def existence_probability(self) -> float:
@@ -113,7 +143,7 @@ class TrackFusion:
         position_sensors: set[str] | None = None,
         process_noise_mps2: float = 0.5,
         frame_id: str = "map",
-    ):
+    ) -> None:
         self.config = config or FusionConfig()
         self.position_sensors = set(position_sensors or ())
         self.motion = ConstantVelocity(process_noise_mps2)
@@ -131,12 +161,14 @@ class TrackFusion:
             return sensor in self.config.initiating_sensors
         return sensor in self.position_sensors
 
-    def update(self, stamp_ns: int, sensor_tracks: dict) -> list[FusedObstacle]:
-        """``sensor_tracks``: sensor -> ``[(TrackState, x, P)]`` predicted to ``stamp_ns``
-        (as :meth:`Tracker.predicted` returns). Returns the reported fused obstacles."""
-        live: dict[str, dict[int, tuple]] = {}
-        for sensor, items in sensor_tracks.items():
-            live[sensor] = {t.track_id: (t, x, P) for t, x, P in items if self._live(t, stamp_ns)}
+    def update(
+        self, stamp_ns: int, sensor_tracks: Mapping[str, Sequence[SensorTrack]]
+    ) -> list[FusedObstacle]:
+        """``sensor_tracks``: sensor -> its tracker's :class:`SensorTrack` list predicted to
+        ``stamp_ns`` (:meth:`Tracker.predicted`). Returns the reported fused obstacles."""
+        live: Live = {}
+        for sensor, tracks in sensor_tracks.items():
+            live[sensor] = {t.track_id: t for t in tracks if self._live(t, stamp_ns)}
         # 1. keep live bindings, drop obstacles without sources
         bound: set[tuple[str, int]] = set()
         kept = []
@@ -157,8 +189,8 @@ class TrackFusion:
             candidates = [ob for ob in self.obstacles if sensor not in ob.sources]
             pairs = []
             if candidates:
-                tx = np.stack([live[sensor][i][1][:2] for i in free])
-                tP = np.stack([live[sensor][i][2][:2, :2] for i in free])
+                tx = np.stack([live[sensor][i].x[:2] for i in free])
+                tP = np.stack([live[sensor][i].P[:2, :2] for i in free])
                 ox = np.stack([ob.x[:2] for ob in candidates])
                 oP = np.stack([ob.P[:2, :2] for ob in candidates])
                 d = tx[:, None] - ox[None]
@@ -189,17 +221,17 @@ class TrackFusion:
                 self._accumulate(ob, live)
         return self.reported()
 
-    def _live(self, t, stamp_ns: int) -> bool:
+    def _live(self, t: SensorTrack, stamp_ns: int) -> bool:
         """Whether a sensor track may support an obstacle now (see ``max_track_misses``)."""
-        if not t.last_update_ns:
+        if t.last_update_ns is None:
             return False
         max_age = self.config.max_track_age_s * 1e9
         if self.config.max_track_misses is None:
-            return stamp_ns - max(t.last_update_ns.values()) <= max_age
-        # stamp_ns of a tracker's track is its sensor's latest scan: older means silent
-        return stamp_ns - t.stamp_ns <= max_age and t.misses <= self.config.max_track_misses
+            return stamp_ns - t.last_update_ns <= max_age
+        # a track's scan_ns is its sensor's latest scan: older means silent
+        return stamp_ns - t.scan_ns <= max_age and t.misses <= self.config.max_track_misses
 
-    def _accumulate(self, ob: FusedObstacle, live) -> None:
+    def _accumulate(self, ob: FusedObstacle, live: Live) -> None:
         """Sequential likelihood-ratio test on the obstacle's existence (Wald's SPRT).
 
         Every scan of sensor ``s`` that a bound track took part in is one Bernoulli trial:
@@ -212,7 +244,7 @@ class TrackFusion:
         """
         bound = self.config.max_evidence
         for s, tid in ob.sources.items():
-            t = live[s][tid][0]
+            t = live[s][tid]
             new = t.updates - ob.seen_updates.get((s, tid), 0)
             if new <= 0:
                 continue
@@ -233,7 +265,7 @@ class TrackFusion:
     def _ranging(self, ob: FusedObstacle) -> list[str]:
         return [s for s in ob.sources if s in self.position_sensors]
 
-    def _merge(self, stamp_ns: int, live) -> None:
+    def _merge(self, stamp_ns: int, live: Live) -> None:
         """Merge obstacles with disjoint sensors that lie within ``merge_distance_m`` and move
         alike (an extended target split into two obstacles); the older obstacle survives."""
         cfg = self.config
@@ -277,14 +309,14 @@ class TrackFusion:
             if len(ob.sensors_ever) >= self.config.min_sources or trusted & set(ob.sources)
         ]
 
-    def _fuse(self, ob: FusedObstacle, stamp_ns: int, live) -> None:
+    def _fuse(self, ob: FusedObstacle, stamp_ns: int, live: Live) -> None:
         all_items = [(s, live[s][i]) for s, i in ob.sources.items()]
         items = all_items
         if not self.config.bearing_tracks_position:
             ranging = [it for it in all_items if it[0] in self.position_sensors]
             items = ranging or all_items
-        xs = np.stack([x for _, (_, x, _) in items])
-        Ps = np.stack([P for _, (_, _, P) in items])
+        xs = np.stack([t.x for _, t in items])
+        Ps = np.stack([t.P for _, t in items])
         if self.config.method == "covariance_intersection" or not ob.history:
             x, P = covariance_intersection(xs, Ps)
             prior = (x, P, np.eye(4))
@@ -295,37 +327,38 @@ class TrackFusion:
             x, P = xp, Pp
             n = len(items)
             H = np.hstack([np.eye(2), np.zeros((2, 2))])
-            for s, (t, tx, tP) in items:
-                last = max(t.last_update_ns.values())
+            for s, t in items:
+                last = t.last_update_ns
+                assert last is not None  # a live track has been updated (_live)
                 if ob.source_updates.get(s) == (t.track_id, last):
                     continue  # no new information from this track since the last fusion
                 ob.source_updates[s] = (t.track_id, last)
-                R = n * tP[:2, :2]
+                R = n * t.P[:2, :2]
                 S = H @ P @ H.T + R
                 K = P @ H.T @ np.linalg.inv(S)
-                x = x + K @ (tx[:2] - H @ x)
+                x = x + K @ (t.x[:2] - H @ x)
                 P = (np.eye(4) - K @ H) @ P
                 P = 0.5 * (P + P.T)
             prior = (xp, Pp, F[0])
         # velocity from the most certain source
-        best = min(items, key=lambda it: np.trace(it[1][2][2:, 2:]))
+        best = min(items, key=lambda it: np.trace(it[1].P[2:, 2:]))
         if self.config.method == "covariance_intersection":
             x = x.copy()
-            x[2:] = best[1][1][2:]
+            x[2:] = best[1].x[2:]
         ob.velocity_source = best[0]
         ob.x, ob.P, ob.stamp_ns = x, P, stamp_ns
         ob.history.append((stamp_ns, x, P, *prior))
         horizon = stamp_ns - int(self.config.smoother_interval_s * 1e9)
         while ob.history and ob.history[0][0] < horizon:
             ob.history.pop(0)
-        for s, (t, _, _) in all_items:
+        for s, t in all_items:
             ob.sensors_ever.add(s)
-            for label, p in t.label_best.items():
+            for label, p in t.labels.items():
                 ob.label_best[label] = max(ob.label_best.get(label, 0.0), p)
             if t.size is not None:
                 ob.size = t.size if ob.size is None else np.maximum(ob.size, t.size)
 
-    def smoothed(self, obstacle_id: int):
+    def smoothed(self, obstacle_id: int) -> list[tuple[int, FloatArray, FloatArray]]:
         """Fixed-interval (RTS) smoothed ``[(stamp_ns, x, P)]`` over the last interval."""
         ob = next(o for o in self.obstacles if o.obstacle_id == obstacle_id)
         if not ob.history:

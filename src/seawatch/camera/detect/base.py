@@ -30,7 +30,6 @@ __all__ = [
     "SIGN_SHAPES",
     "BoxDetection",
     "Detector",
-    "box_iou",
     "sea_sky_filter",
     "self_mask_image",
 ]
@@ -92,17 +91,6 @@ class Detector(Protocol):
     """
 
     def __call__(self, image: np.ndarray) -> list[BoxDetection]: ...
-
-
-def box_iou(a: Sequence[float], b: Sequence[float]) -> float:
-    """Intersection over union of two ``[u_min, v_min, u_max, v_max]`` boxes (continuous area)."""
-    iw = min(a[2], b[2]) - max(a[0], b[0])
-    ih = min(a[3], b[3]) - max(a[1], b[1])
-    if iw <= 0 or ih <= 0:
-        return 0.0
-    inter = iw * ih
-    union = (a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter
-    return float(inter / union) if union > 0 else 0.0
 
 
 def sea_sky_filter(

@@ -56,10 +56,11 @@ import numpy as np
 from scipy import ndimage
 
 from seawatch.camera.detect.base import BoxDetection, self_mask_image
+from seawatch.camera.detect.colour import classify_colour
 from seawatch.camera.image import MIN_SIDE_PX, as_rgb, is_flat
 from seawatch.geometry.horizon import HorizonLine, range_from_horizon_offset
 
-__all__ = ["ClassicalDetector", "classify_colour"]
+__all__ = ["ClassicalDetector"]
 
 log = logging.getLogger(__name__)
 
@@ -69,44 +70,6 @@ _POOL = 2  # the row model pools +-_POOL reduced rows
 _Q_OFFSET = np.array([0.0, -128.0, -128.0], np.float32)
 _Q_SCALE = np.array([4.0, 2.0, 2.0], np.float32)
 _Q_BINS = 512
-
-
-def classify_colour(lab: np.ndarray, water_l: float, water_ab=None) -> tuple[str | None, dict[str, float]]:
-    """Colour name of ``N x 3`` Lab pixels (L 0..100, a, b signed), and the vote fractions.
-
-    Thresholds are relative to the local water (``water_l``, and its ``(a, b)`` ``water_ab``
-    when given), so that fog and rain, which grey the water and desaturate and brighten or
-    darken every object, keep the colours apart. Chromatic votes need chroma above
-    ``max(10, water chroma + 8)`` (18 without ``water_ab``): red hue in [-30, 40) deg (and L <
-    75), yellow [70, 115) (and L > 30, not olive; fog turns it towards green), green
-    [120, 200), blue [230, 320) (orange and brown fall between and vote nothing); achromatic
-    pixels (chroma < 14) vote white when 8 L-units brighter than the water, black when 15
-    darker and below L 35. A colour needs 15 % of the votes; black wins only when no other
-    colour has 10 % (a buoy's shaded underside votes black; a black buoy's highlights are fewer).
-    """
-    if len(lab) == 0:
-        return None, {}
-    l_, a, b = lab[:, 0], lab[:, 1], lab[:, 2]
-    chroma = np.hypot(a, b)
-    hue = np.degrees(np.arctan2(b, a)) % 360.0
-    water_chroma = 10.0 if water_ab is None else float(np.hypot(*water_ab))
-    chromatic = chroma > max(10.0, water_chroma + 8.0)
-    votes = {
-        "red": chromatic & ((hue >= 330) | (hue < 40)) & (l_ < 75),
-        "yellow": chromatic & (hue >= 70) & (hue < 115) & (l_ > 30.0),
-        "green": chromatic & (hue >= 120) & (hue < 200),
-        "blue": chromatic & (hue >= 230) & (hue < 320),
-        "white": (chroma < 14.0) & (l_ > water_l + 8.0),
-        "black": (chroma < 14.0) & (l_ < min(water_l - 15.0, 35.0)),
-    }
-    fractions = {k: float(np.mean(v)) for k, v in votes.items()}
-    # the shaded underside of any buoy votes black: black wins only when no other colour has
-    # a vote of its own (>= 0.15)
-    coloured = {k: v for k, v in fractions.items() if k != "black"}
-    best = max(coloured, key=coloured.get)
-    if coloured[best] >= 0.15 or (coloured[best] >= 0.1 and fractions["black"] >= 0.15):
-        return best, fractions
-    return ("black" if fractions["black"] >= 0.15 else None), fractions
 
 
 def _symbol_shape(blob: np.ndarray) -> str:

@@ -1,0 +1,446 @@
+"""``seawatch eval ...``: evaluate the stages against ground truth.
+
+* ``tracking``: GOSPA/OSPA and track statistics of the trackers on the Autoferry dataset;
+* ``pointcloud``: precision, recall and centroid RMSE of lidar/radar obstacles per range band;
+* ``horizon``: sea-sky line detectors on simulated frames, a bag or labelled images;
+* ``detection``: AP, precision/recall and range error of the camera detector;
+* ``detection-tables``: the markdown tables of ``docs/camera-detection.md`` from saved results.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from contextlib import nullcontext
+from functools import partial
+from pathlib import Path
+
+import typer
+
+from seawatch.cli._format import fail, fmt, print_json, print_table
+
+__all__ = ["doc_tables", "eval_app", "markdown_rows"]
+
+eval_app = typer.Typer(help="Evaluate stages against ground truth (tracking, pointcloud, horizon, detection).",
+                       no_args_is_help=True)
+
+# -- tracking ----------------------------------------------------------------------------------
+
+ALL_SENSORS = ["lidar", "radar", "eo", "ir"]
+_TRACKING_COLUMNS = ["scenario", "sensors", "mode", "gospa_mean", "gospa_localisation", "gospa_missed",
+                     "gospa_false", "ospa_mean", "track_breaks", "id_switches", "false_tracks", "rmse_m",
+                     "coverage"]
+
+
+def _fusion_override(text: str):
+    """The Autoferry phase-two FusionConfig with the fields of the JSON object ``text`` replaced."""
+    from seawatch.config import ConfigError
+    from seawatch.config.tracking import fusion_config_from_dict
+    from seawatch.datasets.autoferry import autoferry_fusion_config
+
+    try:
+        update = json.loads(text)
+        if not isinstance(update, dict):
+            raise ValueError("expected a JSON object")
+        return fusion_config_from_dict({**autoferry_fusion_config().model_dump(), **update}, "--fusion-override")
+    except ConfigError as exc:
+        fail(f"eval tracking: {exc}")
+    except ValueError as exc:
+        fail(f"eval tracking: --fusion-override: {exc}")
+
+
+def _sensor_sets(sensors: str, each_sensor: bool) -> list[list[str]]:
+    """The sensor sets to score: every chosen sensor alone (``each_sensor``), then all together."""
+    chosen = [s.strip() for s in sensors.split(",") if s.strip()]
+    unknown = set(chosen) - set(ALL_SENSORS)
+    if unknown:
+        fail(f"eval tracking: unknown sensors {sorted(unknown)}; known: {ALL_SENSORS}")
+    return ([[s] for s in chosen] if each_sensor and len(chosen) > 1 else []) + [chosen]
+
+
+def _track_writer(handle):
+    """An ``on_estimate`` callback writing every scored estimate to ``handle`` (JSON lines)."""
+    def on_estimate(scenario, sens, mode, stamp, est):
+        for tid, xy in est.items():
+            handle.write(json.dumps({"scenario": scenario, "sensors": ",".join(sens), "mode": mode,
+                                     "time": stamp * 1e-9, "track_id": int(tid), "north": float(xy[1]),
+                                     "east": float(xy[0])}) + "\n")
+    return on_estimate
+
+
+@eval_app.command("tracking")
+def tracking(
+    autoferry: Path | None = typer.Option(None, help="Autoferry dataset folder (scenarioN/ inside)"),
+    bag: Path | None = typer.Option(None, help="simulated bag (not yet supported)"),
+    sensors: str = typer.Option("lidar,radar,eo,ir", help="comma-separated sensors to fuse"),
+    modes: str = typer.Option("phase_two,single_stage", help="phase_two, single_stage, stonesoup"),
+    each_sensor: bool = typer.Option(True, help="also score every sensor alone"),
+    as_json: bool = typer.Option(False, "--json", help="print JSON instead of a table"),
+    save_tracks: Path | None = typer.Option(None, help="write every scored estimate (JSON lines)"),
+    fusion_override: str | None = typer.Option(
+        None,
+        help="JSON object of FusionConfig fields that replace the Autoferry phase-two settings "
+        "(a sensitivity sweep), e.g. '{\"prior_existence_probability\": 0.4}'",
+    ),
+) -> None:
+    """GOSPA/OSPA, breaks, switches, false tracks, RMSE and coverage per scenario."""
+    if bag is not None:
+        fail("eval tracking --bag: not yet implemented (the bag reader is in progress)")
+    if autoferry is None:
+        fail("eval tracking: give --autoferry DIR")
+    if not autoferry.is_dir():
+        fail(f"eval tracking: {autoferry}: no such folder")
+    from seawatch.eval.tracking import detection_precision_recall, evaluate_autoferry
+
+    fusion_config = _fusion_override(fusion_override) if fusion_override else None
+    sets = _sensor_sets(sensors, each_sensor)
+    with save_tracks.open("w") if save_tracks else nullcontext() as handle:
+        start = time.perf_counter()
+        results = evaluate_autoferry(autoferry, sets, modes.split(","), fusion_config,
+                                     on_estimate=_track_writer(handle) if handle else None)
+    elapsed = time.perf_counter() - start
+    if as_json:
+        from seawatch.datasets.autoferry import list_scenarios, load_scenario
+
+        pr = {f.name: detection_precision_recall(load_scenario(f)) for f in list_scenarios(autoferry)}
+        print_json({"results": results, "detections": pr, "elapsed_s": elapsed}, indent=1)
+        return
+    print_table(results, _TRACKING_COLUMNS, spec=".2f", missing=None,
+                title=f"Autoferry tracking (GOSPA c=20 m, p=2, alpha=2; {elapsed:.0f} s)")
+
+
+# -- point clouds ------------------------------------------------------------------------------
+
+_f2 = partial(fmt, spec=".2f", floats_only=False, finite=True)  # "-" for None, NaN and inf
+
+
+def _print_pointcloud_report(report: dict) -> None:
+    rows = [{"range band (m)": band, "TP": str(m["tp"]), "FP": str(m["fp"]), "FN": str(m["fn"]),
+             "land FP": str(m["land_fp"]), "precision": _f2(m["precision"]), "recall": _f2(m["recall"]),
+             "RMSE (m)": _f2(m["centroid_rmse_m"])} for band, m in report["bands"].items()]
+    print_table(rows, ["range band (m)", "TP", "FP", "FN", "land FP", "precision", "recall", "RMSE (m)"],
+                title=f"{report['sensor']} obstacles ({report['frames']} frames, "
+                      f"chart masking {'on' if report['chart_masking'] else 'off'})")
+
+
+@eval_app.command("pointcloud")
+def eval_pointcloud(
+    bag: Path = typer.Option(..., "--bag", exists=True, help="a bag recorded by seawatch simulate"),
+    sensor: str = typer.Option("lidar", "--sensor", help="lidar or radar (a sensor name)"),
+    json_out: bool = typer.Option(False, "--json", help="emit JSON instead of a table"),
+    chart: bool = typer.Option(False, "--chart", help="mask the scenario's charted land"),
+) -> None:
+    """Precision, recall and centroid RMSE of cluster obstacles per range band."""
+    from seawatch.eval.pointcloud import bag_frames, evaluate_sensor
+    from seawatch.io.bag import config_from_bag, scenario_from_bag
+    from seawatch.sim.world import World
+
+    try:
+        world = World(scenario_from_bag(bag), config_from_bag(bag))
+        world.config.sensor(sensor)
+    except (ValueError, KeyError) as exc:
+        fail(f"error: {exc}")
+    report = evaluate_sensor(bag_frames(bag, sensor), world, sensor, chart=chart)
+    if json_out:
+        print_json(report, indent=2, clean=True)
+    else:
+        _print_pointcloud_report(report)
+
+
+# -- horizon -----------------------------------------------------------------------------------
+
+
+def _horizon_samples(simulate, bag, images, labels, frames, weather, sea_state, time_of_day, seed) -> list:
+    """The frames with horizon truth from exactly one source (``BadParameter`` otherwise)."""
+    from seawatch.eval.horizon import bag_frames, labelled_images, simulated_frames
+
+    if sum(x is not None for x in (simulate, bag, images)) != 1:
+        raise typer.BadParameter("give exactly one of --simulate, --bag, --images (with --labels)")
+    if simulate is not None:
+        return list(simulated_frames(simulate, frames, weather, sea_state, time_of_day, seed))
+    if bag is not None:
+        return list(bag_frames(bag))
+    if labels is None:
+        raise typer.BadParameter("--images needs --labels")
+    return list(labelled_images(images, labels))
+
+
+def _svm_model(samples, svm_model, svm_train_every, simulate, weather, sea_state, time_of_day, seed):
+    """The SVM horizon model and the samples left to evaluate: loaded from ``svm_model``, trained
+    on frames rendered with seed + 1 (``--simulate``), or trained on every Nth sample."""
+    from seawatch.camera.horizon import SvmModel, train_svm
+    from seawatch.eval.horizon import simulated_frames
+
+    if svm_model is not None:
+        return SvmModel.load(svm_model), samples
+    if simulate is not None and not svm_train_every:
+        train = list(simulated_frames(simulate, 12, weather, sea_state, time_of_day, seed + 1))
+        return train_svm([s.image for s in train], [s.line for s in train]), samples
+    every = svm_train_every or 2
+    train = samples[::every]
+    samples = [s for i, s in enumerate(samples) if i % every]
+    return train_svm([s.image for s in train], [s.line for s in train]), samples
+
+
+@eval_app.command("horizon")
+def eval_horizon(
+    method: str = typer.Option("gradient", help="ettinger, svm, imu, gradient, hough, or imu+METHOD (fused)"),
+    simulate: str = typer.Option(None, help="scenario preset to render (e.g. open-sea)"),
+    frames: int = typer.Option(20, help="frames to render with --simulate"),
+    weather: str = typer.Option("sunny", help="sunny, cloudy, rainy, fog"),
+    sea_state: int = typer.Option(2, help="0-5"),
+    time_of_day: str = typer.Option("day", help="day, dusk, night"),
+    seed: int = typer.Option(0),
+    bag: Path = typer.Option(None, help="recorded bag with camera frames and horizon truth"),
+    images: Path = typer.Option(None, help="folder the label paths are relative to"),
+    labels: Path = typer.Option(None, help="labels.jsonl: {image, x: [...], y: [...]} per line"),
+    svm_model: Path = typer.Option(None, help="SVM model JSON (method svm)"),
+    svm_train_every: int = typer.Option(
+        0, help="method svm without --svm-model: train on every Nth sample (offset 0), evaluate on the rest; "
+                "with --simulate, train on frames rendered with seed+1"),
+    imu_sigma_deg: float = typer.Option(0.2, help="IMU attitude noise added to the true attitude (method imu)"),
+    threads: int = typer.Option(1, help="cv2.setNumThreads"),
+    as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
+    per_image: bool = typer.Option(False, help="include per-image errors in the JSON"),
+) -> None:
+    """Errors of METHOD against ground truth: position at the centre column and angle."""
+    import cv2
+    import numpy as np
+
+    from seawatch.eval.horizon import evaluate
+
+    cv2.setNumThreads(int(threads))
+    samples = _horizon_samples(simulate, bag, images, labels, frames, weather, sea_state, time_of_day, seed)
+    kwargs = {}
+    base, _, fused = method.partition("+")
+    image_method = fused if base == "imu" and fused else None
+    if (image_method or base) == "svm":
+        model, samples = _svm_model(samples, svm_model, svm_train_every, simulate, weather, sea_state,
+                                    time_of_day, seed)
+        if image_method:
+            kwargs["image_kwargs"] = {"model": model}
+        else:
+            kwargs["model"] = model
+    elif image_method:
+        kwargs["image_kwargs"] = {}
+    if image_method:
+        kwargs["image_method"] = image_method
+    result = evaluate(samples, base, imu_sigma_rad=float(np.radians(imu_sigma_deg)), **kwargs)
+    result["method"] = method
+    if not per_image:
+        result.pop("per_image", None)
+    if as_json:
+        print_json(result)
+        return
+    for key, value in result.items():
+        if key != "per_image":
+            typer.echo(f"{key}: {fmt(value, '.4g', missing=None)}")
+
+
+# -- camera detection --------------------------------------------------------------------------
+
+_f3 = partial(fmt, spec=".3f", missing="nan", floats_only=False)  # "nan" for None and NaN
+
+
+def markdown_rows(run: str, result: dict) -> dict[str, list[str]]:
+    """Markdown table rows of one evaluation result (``{mode: evaluate_detections(...)}``).
+
+    Keys: ``"overall"`` (| run | mode | frames | truths | AP50 | AP35 | agnostic AP50 | P | R |
+    TP | FP | horizon error median / max px |), ``"bands"`` (| run | mode | then AP50 / AP35
+    (TP/FP/n) per band |), ``"classes"`` (| run | mode | class | n | AP50 | AP35 |) and ``"range"``
+    (| run | band | n | median | p90 | median signed |, bearing in the last row).
+    """
+    rows: dict[str, list[str]] = {"overall": [], "bands": [], "classes": [], "range": []}
+    for mode, r in result.items():
+        hz = (f"{_f3(r.get('horizon_error_px_median'))} / {_f3(r.get('horizon_error_px_max'))}"
+              if r.get("horizon_error_px_median") is not None else "–")
+        rows["overall"].append(
+            f"| {run} | {mode} | {r['frames']} | {r.get('n_truth', 0)} | {_f3(r['AP50'])} | {_f3(r['AP35'])} | "
+            f"{_f3(r['AP50_class_agnostic'])} | {_f3(r['precision@AP50'])} | {_f3(r['recall@AP50'])} | "
+            f"{r.get('tp@AP50', 0)} | {r.get('fp@AP50', 0)} | {hz} |")
+        bands = " | ".join(f"{_f3(b['AP50'])} / {_f3(b['AP35'])} ({b['tp@AP50']}/{b['fp@AP50']}/{b['n_truth']})"
+                           for b in r.get("bands", {}).values())
+        rows["bands"].append(f"| {run} | {mode} | {bands} |")
+        for c, v in sorted(r["classes"].items()):
+            if v["AP50"]["n_truth"] > 0:
+                rows["classes"].append(f"| {run} | {mode} | {c} | {v['AP50']['n_truth']} | {_f3(v['AP50']['ap'])} | "
+                                       f"{_f3(v['AP35']['ap'])} |")
+    last = result.get("eq32") or next(iter(result.values()))
+    for band, v in last["range_error"].items():
+        if isinstance(v, dict) and v["n"]:
+            rows["range"].append(f"| {run} | {band} | {v['n']} | {_f3(v['median_abs_rel'])} | "
+                                 f"{_f3(v['p90_abs_rel'])} | {_f3(v['median_signed_rel'])} |")
+    rows["range"].append(f"| {run} | bearing median abs (deg) | | {_f3(last['range_error']['bearing_median_abs_deg'])} | | |")
+    return rows
+
+
+def _check_detection_options(weather, detector, horizon, bag, sea_state) -> None:
+    if weather is not None and weather not in ("sunny", "cloudy", "rainy", "fog"):
+        fail(f"eval detection: unknown weather {weather!r}")
+    if detector not in ("classical", "flow"):
+        fail(f"eval detection: unknown detector {detector!r} (classical or flow)")
+    if horizon not in ("imu", "image"):
+        fail(f"eval detection: unknown horizon {horizon!r} (imu or image)")
+    if bag is not None:
+        if not bag.exists():
+            fail(f"eval detection: no such bag {bag}")
+        if weather is not None or sea_state is not None:
+            fail("eval detection: --weather/--sea-state apply to --simulate only")
+
+
+def _by_mode(stream) -> dict:
+    """``evaluate_detections`` per detector mode of a stream of ``{mode: frame}``."""
+    from seawatch.eval.detection import MODES, evaluate_detections
+
+    per_mode: dict = {m: [] for m in MODES}
+    for f in stream:
+        for m, fr in f.items():
+            per_mode[m].append(fr)
+    return {m: evaluate_detections(v) for m, v in per_mode.items()}
+
+
+def _detect_bag(bag, camera, frames, detector, horizon, attitude_sigma_deg, window, every) -> dict:
+    from seawatch.eval.detection import (
+        bag_frames_modes,
+        bag_sequence,
+        evaluate_detections,
+        flow_frames,
+    )
+
+    n = frames if frames > 0 else None
+    if detector == "flow":
+        cam, samples = bag_sequence(bag, camera, n)
+        result = {"flow": evaluate_detections(flow_frames(samples, cam, window, horizon, attitude_sigma_deg))}
+    else:
+        result = _by_mode(bag_frames_modes(bag, camera, n, horizon=horizon, attitude_sigma_deg=attitude_sigma_deg,
+                                           every=every))
+    if next(iter(result.values()))["frames"] == 0:
+        fail(f"eval detection: {bag} has no camera frame with a matching camera truth", code=1)
+    return result
+
+
+def _detect_simulated(simulate, frames, seed, weather, sea_state, detector, horizon, attitude_sigma_deg,
+                      window) -> dict:
+    from seawatch.eval.detection import (
+        evaluate_detections,
+        flow_frames,
+        simulated_frames_modes,
+        simulated_sequence,
+    )
+
+    if detector == "flow":
+        cam, samples = simulated_sequence(simulate, frames, seed, weather, sea_state)
+        return {"flow": evaluate_detections(flow_frames(samples, cam, window, horizon, attitude_sigma_deg))}
+    return _by_mode(simulated_frames_modes(simulate, frames, seed, weather, sea_state, horizon=horizon,
+                                           attitude_sigma_deg=attitude_sigma_deg))
+
+
+def _print_detection(result: dict) -> None:
+    for name, r in result.items():
+        typer.echo(f"{name}: frames {r['frames']} truths {r.get('n_truth', 0)} AP50 {_f3(r['AP50'])} "
+                   f"AP35 {_f3(r['AP35'])} agnostic AP50 {_f3(r['AP50_class_agnostic'])} "
+                   f"P {_f3(r['precision@AP50'])} R {_f3(r['recall@AP50'])} "
+                   f"TP {r.get('tp@AP50', 0)} FP {r.get('fp@AP50', 0)}")
+        for band, b in r.get("bands", {}).items():
+            typer.echo(f"  {band}: n {b['n_truth']} AP50 {_f3(b['AP50'])} AP35 {_f3(b['AP35'])} "
+                       f"TP {b['tp@AP50']} FP {b['fp@AP50']}")
+    last = result.get("water_search") or next(iter(result.values()))
+    typer.echo("range error:")
+    for band, v in last["range_error"].items():
+        typer.echo(f"  {band}: {v}")
+
+
+@eval_app.command("detection")
+def detection(
+    simulate: str | None = typer.Option(None, help="render frames of this scenario preset"),
+    frames: int = typer.Option(10, help="frames to render (with --bag: at most this many, 0 = all)"),
+    seed: int = typer.Option(0, help="scenario seed"),
+    weather: str | None = typer.Option(None, help="override the preset's weather: sunny, cloudy, rainy, fog"),
+    sea_state: int | None = typer.Option(None, help="override the preset's sea state (0-5)"),
+    images: Path | None = typer.Option(None, help="folder of real images (with --coco)"),
+    coco: Path | None = typer.Option(None, help="COCO-format labels"),
+    bag: Path | None = typer.Option(None, help="recorded seawatch bag (camera frames + /truth/<camera>)"),
+    camera: str | None = typer.Option(None, help="camera sensor of the bag (default: the first)"),
+    detector: str = typer.Option("classical", help="classical (three modes: eq32, no_eq32, water_search) or flow"),
+    horizon: str = typer.Option("imu", help="imu: image line searched around the attitude prediction; image: "
+                                            "the image alone"),
+    attitude_sigma_deg: float = typer.Option(0.2, help="1-sigma attitude error assumed for the IMU horizon band"),
+    window: int = typer.Option(15, help="flow detector window (frames)"),
+    every: int = typer.Option(1, help="classical detector on a bag: use every n-th frame"),
+    as_json: bool = typer.Option(False, "--json", help="print JSON"),
+    markdown: str | None = typer.Option(None, help="print markdown table rows, this run name in the first column"),
+) -> None:
+    """AP50/AP35 per class and per range band, precision/recall, TP/FP, range error, with and without eq. 32."""
+    _check_detection_options(weather, detector, horizon, bag, sea_state)
+    if bag is not None:
+        result = _detect_bag(bag, camera, frames, detector, horizon, attitude_sigma_deg, window, every)
+    elif simulate:
+        result = _detect_simulated(simulate, frames, seed, weather, sea_state, detector, horizon,
+                                   attitude_sigma_deg, window)
+    elif images is not None and coco is not None:
+        from seawatch.eval.detection import coco_frames, evaluate_detections
+
+        result = {"water_search": evaluate_detections(coco_frames(images, coco))}
+    else:
+        fail("eval detection: give --simulate PRESET, --bag FILE or --images DIR --coco FILE")
+    if as_json:
+        print_json(result, indent=1, default=float)
+    elif markdown is not None:
+        typer.echo("\n\n".join("\n".join(v) for v in markdown_rows(markdown, result).values()))
+    else:
+        _print_detection(result)
+
+
+def doc_tables(named: dict[str, dict]) -> str:
+    """The tables of ``docs/camera-detection.md`` from saved ``--json`` results.
+
+    ``named``: run name -> result of ``seawatch eval detection ... --json`` (a classical run
+    holds the modes ``eq32``, ``no_eq32``, ``water_search``; a flow run holds ``flow``).
+    """
+    head_overall = ("| run | mode | frames | truths | AP50 | AP35 | class-agnostic AP50 | P | R | TP | FP | "
+                    "horizon error median / max (px) |\n|---|---|---|---|---|---|---|---|---|---|---|---|")
+    head_bands = ("| run | mode | 0-20 m AP50 / AP35 (TP/FP/n) | 20-50 m | 50+ m |\n|---|---|---|---|---|")
+    head_range = "| run | band | n | median abs rel | p90 abs rel | median signed rel |\n|---|---|---|---|---|---|"
+    parts = {"overall": [head_overall], "bands": [head_bands], "range": [head_range]}
+    ablation = ["| run | TP no eq. 32 | TP eq. 32 | TP lost | FP no eq. 32 | FP eq. 32 | FP cut |",
+                "|---|---|---|---|---|---|---|"]
+    classes: dict[str, dict[str, str]] = {}
+    for run, result in named.items():
+        rows = markdown_rows(run, result)
+        parts["overall"] += rows["overall"]
+        parts["bands"] += rows["bands"]
+        parts["range"] += rows["range"]
+        if "eq32" in result and "no_eq32" in result:
+            a, b = result["no_eq32"], result["eq32"]
+            cut = 1.0 - b["fp@AP50"] / a["fp@AP50"] if a["fp@AP50"] else float("nan")
+            ablation.append(f"| {run} | {a['tp@AP50']} | {b['tp@AP50']} | {a['tp@AP50'] - b['tp@AP50']} | "
+                            f"{a['fp@AP50']} | {b['fp@AP50']} | {100 * cut:.0f} % |")
+        main = result.get("eq32") or result.get("flow")
+        for c, v in main["classes"].items():
+            if v["AP50"]["n_truth"] > 0:
+                classes.setdefault(c, {})[run] = (f"{_f3(v['AP50']['ap'])} / {_f3(v['AP35']['ap'])} "
+                                                  f"({v['AP50']['n_truth']})")
+    runs = [r for r in named if "eq32" in named[r]]
+    cls = [f"| class | {' | '.join(runs)} |", "|---|" + "---|" * len(runs)]
+    for c in sorted(classes):
+        cls.append(f"| {c} | " + " | ".join(classes[c].get(r, "–") for r in runs) + " |")
+    return "\n\n".join(["### Overall (IoU 0.5 for P, R, TP, FP)", "\n".join(parts["overall"]),
+                        "### Eq. 32 ablation (TP and FP at IoU 0.5, all classes)", "\n".join(ablation),
+                        "### Per range band", "\n".join(parts["bands"]),
+                        "### Per class, eq. 32 mode: AP50 / AP35 (truths)", "\n".join(cls),
+                        "### Range and bearing error of matched detections (eq. 32 mode, IoU >= 0.35)",
+                        "\n".join(parts["range"])])
+
+
+@eval_app.command("detection-tables")
+def detection_tables(
+    results: list[str] = typer.Argument(..., help="NAME=FILE.json pairs of saved `eval detection --json` results"),
+) -> None:
+    """Print the markdown tables of docs/camera-detection.md from saved results."""
+    named = {}
+    for item in results:
+        name, sep, path = item.partition("=")
+        if not sep or not Path(path).exists():
+            fail(f"eval detection-tables: expected NAME=FILE.json with an existing file, got {item!r}")
+        named[name] = json.loads(Path(path).read_text())
+    typer.echo(doc_tables(named))

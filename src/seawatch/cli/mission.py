@@ -1,0 +1,64 @@
+"""``seawatch mission``: closed-loop missions in simulation (gate, obstacle-field, circling).
+
+Runs :func:`seawatch.pipeline.closed_loop.run_many` (issue 9); ``--json`` writes the summary
+(figures and one row per seed) so that the tables of ``docs/missions.md`` can be regenerated.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from seawatch.cli._format import to_json
+
+__all__ = ["mission"]
+
+
+def _summary_line(name: str, perception: str, summary: dict) -> str:
+    return (f"{name} [{perception}] runs={summary['runs']} success={100 * summary['success_rate']:.1f}% "
+            f"collisions={summary['collisions']} (runs: {summary['runs_with_collision']}) "
+            f"violations={summary['violations']} (runs: {summary['runs_with_violation']}) "
+            f"min clearance={summary['min_clearance_m']:.2f} m mean time={summary['mean_time_s']:.1f} s")
+
+
+def mission(
+    name: str = typer.Argument(..., help="gate, obstacle-field or circling"),
+    seed: int = typer.Option(0, "--seed", help="layout seed (the first seed with --runs)"),
+    runs: int = typer.Option(1, "--runs", min=1, help="run this many random layouts (seeds seed..seed+runs-1)"),
+    perception: str = typer.Option("truth", "--perception", help="truth (perfect perception) or pipeline"),
+    plot: Path | None = typer.Option(None, "--plot", help="bird's-eye PNG of the (first) run"),
+    jobs: int = typer.Option(1, "--jobs", min=1, help="worker processes for --runs (multiprocessing)"),
+    json_path: Path | None = typer.Option(None, "--json", help="write the summary as JSON here ('-': stdout)"),
+) -> None:
+    """Run a mission in closed loop; print success rate, collisions, violations, clearance, time."""
+    from seawatch.pipeline.closed_loop import check_mission_args, run_many, summary_json
+
+    try:
+        check_mission_args(name, perception)
+    except ValueError as exc:
+        raise typer.BadParameter(str(exc)) from None
+    quiet = json_path is not None and str(json_path) == "-"
+
+    def progress(o):
+        if not quiet:
+            typer.echo(f"seed {o.seed}: {'ok' if o.success else 'FAIL ' + o.reason}, t={o.time_s:.1f} s, "
+                       f"collisions={o.collisions}, violations={o.violations}, "
+                       f"clearance={o.min_clearance_m:.2f} m, wall={o.wall_s:.1f} s", err=False)
+
+    summary = run_many(name, range(seed, seed + runs), perception, progress, jobs=jobs)
+    line = _summary_line(name, perception, summary)
+    if json_path is not None:
+        text = to_json(summary_json(summary), indent=1)
+        if quiet:
+            typer.echo(text)
+        else:
+            json_path.write_text(text + "\n")
+    if not quiet:
+        typer.echo(line)
+    if plot is not None:
+        from seawatch.pipeline.closed_loop import plot_outcome
+
+        plot_outcome(summary["outcomes"][0], plot)
+        if not quiet:
+            typer.echo(f"wrote {plot}")

@@ -1,0 +1,104 @@
+"""The point-cloud chains of a run: lidar, marine radar and mmWave radar.
+
+Each wraps a :mod:`seawatch.pointcloud` detector built from the sensor's config through the
+one mapping :meth:`seawatch.config.ProcessingConfig.lidar_for` (``marine_radar_for``,
+``mmwave_for``), with chart masking when the recording carries the scenario's land:
+
+* ``lidar``: crop, outliers, water / spray / own-hull removal, Euclidean clustering, land
+  filter, chart mask (WAM-V III.E, asv_perception III.A);
+* ``marine_radar``: spokes -> CFAR -> cloud -> clusters -> land filter (the sweep's derived
+  point cloud is passed on to the sinks but not processed again);
+* ``mmwave_radar``: the radar's point list through the radar cloud chain (planar clustering;
+  there is no dedicated mmWave detector yet).
+
+Obstacles become a position scan in the world frame (``pose @ mount``); nothing is processed
+before the first navigation fix.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from seawatch.geometry.transforms import RigidTransform
+from seawatch.pipeline.chains import (
+    ChainContext,
+    ChainOutput,
+    PoseState,
+    SensorChain,
+    register_chain,
+)
+from seawatch.pipeline.events import CloudEvent
+from seawatch.types import PointCloud, RadarSweep
+
+__all__ = ["PointCloudChain"]
+
+
+class PointCloudChain(SensorChain):
+    """Detector + chart mask for one ranging sensor; see the module docstring."""
+
+    messages = (PointCloud, RadarSweep)
+
+    def __init__(self, sensor, context: ChainContext, detector, takes_sweeps: bool):
+        super().__init__(sensor, context)
+        self.detector = detector
+        self.takes_sweeps = takes_sweeps
+        self.mount = RigidTransform.from_euler_rpy(*sensor.mount.rpy, translation=sensor.mount.translation)
+
+    def handle(self, message, pose: PoseState) -> list[ChainOutput]:
+        if pose.nav is None:
+            return []
+        cloud = isinstance(message, PointCloud)
+        if cloud and self.takes_sweeps:  # a radar's derived cloud duplicates its sweep
+            return [ChainOutput(event=CloudEvent(message, self.sensor_config.type))]
+        if not cloud and not self.takes_sweeps:
+            return []
+        world_from_sensor = pose.pose @ self.mount
+        timer = self.context.timer
+        result = timer.call(f"{self.sensor}/obstacles", self.detector.run, message, world_from_sensor)
+        dets = result.detections
+        event = CloudEvent(message, self.sensor_config.type, dets) if cloud else None
+        return [ChainOutput(scan=self._scan(message.stamp_ns, dets, world_from_sensor), event=event)]
+
+    def _scan(self, stamp_ns: int, dets, world_from_sensor: RigidTransform):
+        from seawatch.tracking.tracker import Scan
+
+        if not dets:
+            return Scan(stamp_ns, self.sensor, np.zeros((0, 2)))
+        pts = world_from_sensor.apply(np.array([d.position for d in dets]))
+        rot = world_from_sensor.rotation.as_matrix()
+        covs = np.array([rot @ d.covariance @ rot.T for d in dets])
+        return Scan(stamp_ns, self.sensor, pts[:, :2], covs[:, :2, :2], origin=world_from_sensor.translation[:2])
+
+
+def _chart(context: ChainContext, kind: str):
+    from seawatch.pointcloud import ChartMask
+
+    if not context.land:
+        return None
+    return ChartMask(context.land, margin_m=context.config.processing.chart_margin_m(kind))
+
+
+@register_chain("lidar", sensor_types=("lidar",))
+def lidar_chain(sensor, context: ChainContext, params=None) -> PointCloudChain:
+    from seawatch.pointcloud import LidarObstacleDetector
+
+    detector = LidarObstacleDetector(context.config.processing.lidar_for(sensor), chart=_chart(context, "lidar"))
+    return PointCloudChain(sensor, context, detector, takes_sweeps=False)
+
+
+@register_chain("marine_radar", sensor_types=("marine_radar",))
+def marine_radar_chain(sensor, context: ChainContext, params=None) -> PointCloudChain:
+    from seawatch.pointcloud import RadarObstacleDetector
+
+    detector = RadarObstacleDetector(context.config.processing.marine_radar_for(sensor),
+                                     chart=_chart(context, "marine_radar"))
+    return PointCloudChain(sensor, context, detector, takes_sweeps=True)
+
+
+@register_chain("mmwave_radar", sensor_types=("mmwave_radar",))
+def mmwave_chain(sensor, context: ChainContext, params=None) -> PointCloudChain:
+    from seawatch.pointcloud import RadarObstacleDetector
+
+    detector = RadarObstacleDetector(context.config.processing.mmwave_for(sensor),
+                                     chart=_chart(context, "mmwave_radar"))
+    return PointCloudChain(sensor, context, detector, takes_sweeps=False)

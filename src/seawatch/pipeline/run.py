@@ -1,0 +1,466 @@
+"""``seawatch run``: one pipeline over one recording, wired from the platform config.
+
+A run is::
+
+    source (bag reader) -> intake guard -> per-sensor chains -> one tracker per sensor
+        -> track fusion (every 1 / tracking.fusion_rate_hz of stream time) -> sinks
+
+* **source** (:mod:`seawatch.pipeline.bag_source`): the bag is read in a child process, a
+  thread or inline; the vessel pose comes from the recorded GNSS fix and IMU attitude;
+* **intake guard** (:mod:`seawatch.pipeline.intake`): time order within
+  ``pipeline.reorder_tolerance_s``, late, duplicate, unrouted and gap counts, in one place;
+* **chains** (:mod:`seawatch.pipeline.chains`): built by name from ``pipeline.chains`` (default:
+  by sensor type), parameterised by ``processing``; each gives scans for its sensor's tracker
+  and events for the sinks;
+* **trackers and fusion** (:mod:`seawatch.tracking`) from ``tracking``: phase one per sensor,
+  phase two at every fusion tick (asv_perception III.C);
+* **sinks** (:mod:`seawatch.pipeline.sinks`): ``obstacles.jsonl``, ``nmea.txt``,
+  ``perception.mcap``, ``report.html``, ``summary.json`` and, when the recording carries the
+  simulator's ground truth, the online evaluation (:mod:`seawatch.eval.online`).
+
+Robustness: undecodable or truncated input is counted by the reader; late and duplicate
+messages by the guard; a sensor silent for more than five periods plus a second, or a camera
+whose frames mostly give no detections, is listed in ``degraded_sensors``; an exception inside
+one stage drops that message and is counted in ``errors`` (the first one kept), and an
+exception in a sink never reaches the tracks. Everything the run measured is in the typed
+:class:`~seawatch.pipeline.summary.RunSummary`.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from collections import Counter, defaultdict
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from seawatch.config import SeawatchConfig, with_overrides
+from seawatch.eval.online import SCORING_RANGE_M
+from seawatch.geometry.geodesy import LocalTangentPlane
+from seawatch.geometry.transforms import RigidTransform
+from seawatch.pipeline.chains import (
+    ChainContext,
+    ChainOutput,
+    PoseState,
+    build_chains,
+    pose_from_nav,
+)
+from seawatch.pipeline.events import NavEvent, RunContext, Sink, TickEvent, TruthEvent
+from seawatch.pipeline.summary import RunSummary
+from seawatch.types import NavState
+
+__all__ = ["RunOptions", "RunResult", "StageTimer", "process_bag", "SCORING_RANGE_M"]
+
+#: a sensor silent for longer than this many periods (plus one second) is degraded
+SILENT_PERIODS = 5
+#: a camera is degraded when more than this fraction of its processed frames give no detections
+#: because of the quality gate or a missing horizon
+DEGRADED_CAMERA_FRACTION = 0.5
+_MODES = ("auto", "process", "thread", "inline")
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """How a run executes and what it writes (what it computes is the config's).
+
+    ``camera_worker`` / ``reader``: run the camera chain / the bag reader in a child
+    ``"process"``, a ``"thread"``, ``"inline"``, or ``"auto"``: child processes when the machine
+    has at least 1.5 cores free (cores minus the 1-minute load average), else inline (on a busy
+    2-core machine the processes only add copying). ``samples``: camera frames kept for the
+    report; ``progress``: a progress bar on stderr; ``perception_mcap`` / ``report_html``: write
+    those outputs; ``mcap_cloud_rate_hz``: point clouds per second and sensor copied into
+    ``perception.mcap`` (0 = all); ``history_period_s``: sampling of the report's histories.
+    """
+
+    camera_worker: str = "auto"
+    reader: str = "auto"
+    samples: int = 4
+    progress: bool = False
+    perception_mcap: bool = True
+    report_html: bool = True
+    mcap_cloud_rate_hz: float = 2.0
+    history_period_s: float = 0.5
+
+    def __post_init__(self) -> None:
+        for name in ("camera_worker", "reader"):
+            if getattr(self, name) not in _MODES:
+                raise ValueError(f"{name}: expected one of {', '.join(_MODES)}, got {getattr(self, name)!r}")
+        if not (math.isfinite(self.mcap_cloud_rate_hz) and self.mcap_cloud_rate_hz >= 0):
+            raise ValueError(f"mcap_cloud_rate_hz: must be finite and >= 0, got {self.mcap_cloud_rate_hz}")
+        if not self.history_period_s > 0:
+            raise ValueError(f"history_period_s: must be > 0, got {self.history_period_s}")
+        if int(self.samples) < 0:
+            raise ValueError(f"samples: must be >= 0, got {self.samples}")
+
+
+def execution_mode(requested: str) -> tuple[str, str]:
+    """``(mode, why)`` for a requested worker mode; ``"auto"`` is decided from the machine."""
+    if requested != "auto":
+        return requested, "requested"
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else 0.0
+    free = cores - load
+    if free >= 1.5:
+        return "process", f"auto: {cores} cores, load {load:.1f}: child processes"
+    return "inline", f"auto: {cores} cores, load {load:.1f}: one process"
+
+
+@dataclass
+class RunResult:
+    """What :func:`process_bag` returns; the numbers are in :attr:`summary`."""
+
+    bag: Path
+    summary: RunSummary
+    simulated_s: float
+    process_wall_s: float
+    record: Any = None
+    out_dir: Path | None = None
+    record_wall_s: float = 0.0
+    warnings: list[str] = field(default_factory=list)
+    truth_times: int = 0
+
+    @property
+    def real_time_factor(self) -> float:
+        """Stream seconds processed per wall second."""
+        wall = self.process_wall_s
+        return self.summary.stream_seconds / wall if wall > 0 else float("nan")
+
+    @property
+    def scores(self) -> dict[str, dict]:
+        return self.summary.scores
+
+    @property
+    def messages(self) -> dict[str, int]:
+        return self.summary.messages
+
+    @property
+    def detections(self) -> dict[str, int]:
+        return self.summary.detections
+
+    @property
+    def confirmed_tracks(self) -> dict[str, int]:
+        return self.summary.confirmed_tracks
+
+    @property
+    def reports(self) -> int:
+        return self.summary.reports
+
+
+class StageTimer:
+    """Wall seconds and calls per stage name (``"lidar/obstacles"``, ``"front/detection"``...)."""
+
+    def __init__(self) -> None:
+        self.seconds: defaultdict[str, float] = defaultdict(float)
+        self.calls: Counter = Counter()
+
+    def add(self, stage: str, seconds: float) -> None:
+        self.seconds[stage] += seconds
+        self.calls[stage] += 1
+
+    def call(self, stage: str, fn, *args, **kwargs):
+        t0 = time.perf_counter()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            self.add(stage, time.perf_counter() - t0)
+
+
+def _load(bag: Path, config: SeawatchConfig | None, topic_map):
+    """The platform config (given, or embedded in a seawatch bag) and the scenario, if any."""
+    from seawatch.io.bag import BagError, BagReader
+
+    scenario = embedded = None
+    reader = None
+    try:
+        reader = BagReader(bag, config, topic_map, truth=False)
+        scenario, embedded = reader.read_embedded()
+    except BagError as exc:
+        if config is None:
+            raise ValueError(f"{exc}; pass the platform config with --config") from None
+        if reader is None:  # not a bag at all
+            raise
+    if config is None:
+        if embedded is None:
+            raise ValueError(f"{bag}: holds no seawatch platform config; pass the platform config with --config")
+        config = embedded
+    return config, scenario, reader
+
+
+class Run:
+    """One run over one recording; use :func:`process_bag`. See the module docstring."""
+
+    def __init__(self, bag: Path, out_dir: Path | None, config: SeawatchConfig | None, options: RunOptions,
+                 topic_map: dict[str, str] | None, overrides: dict[str, Any] | None):
+        from seawatch.pipeline.intake import IntakeGuard
+
+        self.wall_start = time.perf_counter()
+        self.bag, self.options, self.topic_map = Path(bag), options, topic_map
+        config, self.scenario, self.reader = _load(self.bag, config, topic_map)
+        self.config = config = with_overrides(config, overrides or {}, "run options")
+        self.types = {s.name: s.type for s in config.sensors}
+        self.plane = LocalTangentPlane(config.origin.latitude_deg, config.origin.longitude_deg,
+                                       config.origin.altitude_m)
+        self.mounts = {s.name: RigidTransform.from_euler_rpy(*s.mount.rpy, translation=s.mount.translation)
+                       for s in config.sensors}
+        self.land = [np.asarray(a.polygon, float) for a in self.scenario.land] if self.scenario else []
+        self.guard = IntakeGuard(config.pipeline.reorder_tolerance_s, self.types)
+        self.timer = StageTimer()
+        self.errors: dict[str, dict] = {}
+        self.camera_mode, camera_why = execution_mode(options.camera_worker)
+        self.reader_mode, reader_why = execution_mode(options.reader)
+        self.execution = f"reader {self.reader_mode} ({reader_why}); camera {self.camera_mode} ({camera_why})"
+        self.chains = build_chains(config, ChainContext(
+            config, self.plane, self.land, self.camera_mode, self.timer, self._error, self._want_sample))
+        self._trackers()
+        self.pose = PoseState()
+        self.first_stamp: int | None = None
+        self.stream_stamp: int | None = None
+        self.next_tick: int | None = None
+        self.period_ns = int(round(1e9 / config.tracking.fusion_rate_hz))
+        self.fused_now: list = []
+        self.reports = 0
+        self.detections = dict.fromkeys(self.chains, 0)
+        self.interrupted = False
+        self.summary: RunSummary | None = None
+        self.sinks = self._sinks(out_dir)
+
+    def _trackers(self) -> None:
+        from seawatch.tracking.track_fusion import TrackFusion
+        from seawatch.tracking.tracker import Tracker
+
+        tracking = self.config.tracking
+        self.trackers = {}
+        for name in self.chains:
+            sensor = self.config.sensor(name)
+            tracker_config = tracking.tracker_config({name: (sensor.type, getattr(sensor, "max_range_m", None))})
+            self.trackers[name] = Tracker(tracker_config, name=name)
+        ranging = {name for name, chain in self.chains.items() if chain.ranging}
+        self.fusion = TrackFusion(tracking.fusion, position_sensors=ranging,
+                                  process_noise_mps2=tracking.tracker.process_noise_mps2)
+
+    def _sinks(self, out_dir: Path | None) -> list[Sink]:
+        from seawatch.pipeline.sinks import (
+            EvaluationSink,
+            JsonlSink,
+            NmeaSink,
+            PerceptionMcapSink,
+            ReportHtmlSink,
+            SummarySink,
+        )
+
+        self.out_dir = Path(out_dir) if out_dir is not None else None
+        self.not_yet: list[str] = []
+        sinks: list[Sink] = [EvaluationSink(self.trackers, self.config.processing.camera.detect_scale)]
+        self.evaluation_sink = sinks[0]
+        self.report_sink = ReportHtmlSink(self.options.samples, self.options.history_period_s, SCORING_RANGE_M,
+                                          write_html=self.options.report_html)
+        if self.out_dir is not None:
+            sinks += [JsonlSink(), NmeaSink()]
+            if self.options.perception_mcap:
+                try:
+                    import seawatch.io.foxglove_mcap  # noqa: F401
+                except ImportError:
+                    self.not_yet.append("perception.mcap (seawatch.io.foxglove_mcap is not installed)")
+                else:
+                    sinks.append(PerceptionMcapSink(self.options.mcap_cloud_rate_hz))
+        sinks.append(self.report_sink)
+        if self.out_dir is not None:
+            sinks.append(SummarySink())
+        self.wants_obstacles = any(s.wants_obstacles or s.wants_reports for s in sinks)
+        self.wants_reports = any(s.wants_reports for s in sinks)
+        return sinks
+
+    # -- bookkeeping -----------------------------------------------------------------------------
+    def _error(self, stage: str, exc: BaseException, stamp: int | None) -> None:
+        entry = self.errors.setdefault(stage, {"count": 0, "first": f"{type(exc).__name__}: {exc}",
+                                               "stamp_ns": stamp})
+        entry["count"] += 1
+        if self.summary is not None:  # a sink closing after the summary was built
+            from seawatch.pipeline.summary import StageError
+
+            self.summary.errors = {k: StageError(**v) for k, v in self.errors.items()}
+
+    def _want_sample(self, sensor: str, stamp_ns: int) -> bool:
+        return any([s.want_sample(sensor, stamp_ns, self.first_stamp) for s in self.sinks])
+
+    def _emit(self, event: Any) -> None:
+        for sink in self.sinks:
+            try:
+                sink.write(event)
+            except Exception as exc:  # noqa: BLE001 - an output never stops the run nor changes it
+                self._error(f"output/{sink.name}", exc, getattr(event, "stamp_ns", None))
+
+    # -- the loop ------------------------------------------------------------------------------
+    def run(self) -> RunResult:
+        import resource
+
+        from seawatch.pipeline.bag_source import BagSource
+        from seawatch.pipeline.progress import Progress
+
+        self.setup_s = time.perf_counter() - self.wall_start
+        self.cpu_start = (time.process_time(), resource.getrusage(resource.RUSAGE_CHILDREN))
+        total = float(self.scenario.duration_s) if self.scenario is not None else None
+        context = RunContext(self.bag, self.out_dir, self.config, self.plane, self.mounts, self.land, total,
+                             self._error, self.timer)
+        if self.out_dir is not None:
+            self.out_dir.mkdir(parents=True, exist_ok=True)
+        for sink in self.sinks:
+            sink.open(context)
+        progress = Progress(self.options.progress, total, self.bag.name)
+        cameras = {n for n, c in self.chains.items() if self.types[n] == "camera"}
+        truth = {"world", *cameras, *(s.name for s in self.config.sensors if s.type in ("lidar", "mmwave_radar"))}
+        source = BagSource(self.bag, self.config, self.topic_map, self.reader_mode,
+                           self.config.processing.camera.rate_hz, bool(self.config.sensors_of_type("gnss")),
+                           cameras, truth)
+        self.source = source
+        try:
+            t_read = time.perf_counter()
+            for message in source:
+                self.timer.add("read (main thread)", time.perf_counter() - t_read)
+                for accepted in self.guard.push(message):
+                    self._step(accepted)
+                progress.update(((self.stream_stamp or 0) - (self.first_stamp or 0)) * 1e-9)
+                t_read = time.perf_counter()
+            for accepted in self.guard.flush():
+                self._step(accepted)
+            self._flush_chains(None)
+        except KeyboardInterrupt:
+            self.interrupted = True
+        finally:
+            source.close()
+            for chain in self.chains.values():
+                chain.close()
+            progress.close(((self.stream_stamp or 0) - (self.first_stamp or 0)) * 1e-9)
+        return self._finish(total)
+
+    def _step(self, message: Any) -> None:
+        stamp = message.stamp_ns
+        if self.first_stamp is None:
+            self.first_stamp = stamp
+            self.next_tick = stamp + self.period_ns
+        if self.stream_stamp is None or stamp > self.stream_stamp:
+            self.stream_stamp = stamp
+        while stamp >= self.next_tick:
+            self._tick(self.next_tick)
+            self.next_tick += self.period_ns
+        if str(message.kind).startswith("truth"):
+            self._truth(message)
+            return
+        try:
+            if isinstance(message, NavState):
+                self._nav(message)
+                return
+            chain = self.chains.get(message.sensor)
+            if chain is not None and isinstance(message, chain.messages):
+                self._outputs(message.sensor, chain.handle(message, self.pose))
+        except Exception as exc:  # noqa: BLE001 - one bad message must not stop the run
+            self._error(f"{message.sensor}/{message.kind}", exc, stamp)
+
+    def _outputs(self, sensor: str, outputs: list[ChainOutput]) -> None:
+        for out in outputs:
+            if out.event is not None:
+                self._emit(out.event)
+            if out.scan is not None:
+                self.detections[sensor] += len(out.scan)
+                self.timer.call(f"{sensor}/tracking", self.trackers[sensor].update, out.scan)
+
+    def _nav(self, nav: NavState) -> None:
+        self.pose = PoseState(nav, pose_from_nav(nav, self.plane))
+        self._emit(NavEvent(nav, self.pose.pose))
+
+    def _truth(self, message: Any) -> None:
+        sensor = message.sensor
+        kind = "world" if sensor == "world" else self.types.get(sensor)
+        if kind is None:
+            return
+        estimates = None
+        if kind == "world" and self.pose.nav is not None:
+            stamp = message.stamp_ns
+
+            def estimates() -> dict[str, dict[int, np.ndarray]]:
+                out = {name: {t.track_id: t.x[:2] for t in tracker.predicted(stamp)}
+                       for name, tracker in self.trackers.items()}
+                out["fused"] = {ob.obstacle_id: ob.x[:2] for ob in self.fused_now}
+                return out
+        self._emit(TruthEvent(message, kind, estimates))
+
+    def _flush_chains(self, tick_ns: int | None) -> None:
+        for sensor, chain in self.chains.items():
+            try:
+                self._outputs(sensor, chain.flush(tick_ns))
+            except Exception as exc:  # noqa: BLE001
+                self._error(f"{sensor}/tracking", exc, tick_ns)
+
+    def _tick(self, stamp: int) -> None:
+        from seawatch.io.report import obstacle_report
+
+        self._flush_chains(stamp)
+        t0 = time.perf_counter()
+        try:
+            self.fused_now = self.fusion.update(
+                stamp, {n: tr.predicted(stamp, confirmed_only=True) for n, tr in self.trackers.items()})
+        except Exception as exc:  # noqa: BLE001
+            self._error("fusion", exc, stamp)
+            return
+        finally:
+            self.timer.add("fusion", time.perf_counter() - t0)
+        obstacles = report = None
+        nav = self.pose.nav
+        if nav is not None and self.wants_obstacles:
+            t0 = time.perf_counter()
+            try:
+                obstacles = self.fusion.to_obstacles(stamp)
+                if self.wants_reports:
+                    report = obstacle_report(obstacles, stamp, "map", self.plane,
+                                             ownship_position=self.pose.pose.translation,
+                                             ownship_velocity=nav.velocity_enu)
+                    self.reports += 1
+            except Exception as exc:  # noqa: BLE001
+                self._error("report", exc, stamp)
+            finally:
+                self.timer.add("output/reports", time.perf_counter() - t0)
+        self._emit(TickEvent(stamp, self.fused_now, obstacles, report))
+
+    # -- the end -------------------------------------------------------------------------------
+    def _finish(self, total: float | None) -> RunResult:
+        from seawatch.pipeline.finish import build_summary
+
+        for sink in self.sinks:
+            if self.summary is None and sink.needs_summary:
+                self.summary = build_summary(self)
+            try:
+                sink.close(self.summary)
+            except Exception as exc:  # noqa: BLE001 - the other outputs stay valid
+                self._error(f"output/{sink.name}", exc, None)
+        if self.summary is None:
+            self.summary = build_summary(self)
+        summary = self.summary
+        stream_s = summary.stream_seconds
+        return RunResult(bag=self.bag, summary=summary, simulated_s=total if total is not None else stream_s,
+                         process_wall_s=summary.wall_seconds, record=self.report_sink.record,
+                         out_dir=self.out_dir, warnings=list(self.source.warnings),
+                         truth_times=self.evaluation_sink.evaluation.truth_times)
+
+
+def process_bag(bag, out_dir=None, config: SeawatchConfig | None = None, options: RunOptions | None = None,
+                topic_map: dict[str, str] | None = None, overrides: dict[str, Any] | None = None,
+                **option_fields) -> RunResult:
+    """Run every chain, tracking and fusion on ``bag``; see the module docstring.
+
+    ``config``: the platform config (default: the one a seawatch bag embeds); ``options``:
+    :class:`RunOptions`, with keyword fields replacing some of them (``reader="inline"``);
+    ``overrides``: dotted config fields to replace (``{"processing.camera.rate_hz": 5}``);
+    ``topic_map``: topic -> sensor name for recordings whose topics differ from the config's.
+    Raises ``ValueError`` when the file is not a bag or has no usable config, and
+    :class:`~seawatch.config.ConfigError` naming the field for a bad override.
+    """
+    from dataclasses import replace
+
+    options = options or RunOptions()
+    if option_fields:
+        options = replace(options, **option_fields)
+    return Run(Path(bag), out_dir, config, options, topic_map, overrides).run()

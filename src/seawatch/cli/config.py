@@ -46,7 +46,7 @@ def config_validate(path: Path = typer.Argument(..., help="YAML config file")) -
     except ConfigError as exc:
         fail(str(exc))
     say(f"{path}: valid ({config.platform.name}, {len(config.sensors)} sensors: "
-        + ", ".join(f"{s.name} [{s.type}]" for s in config.sensors) + ")")
+        + ", ".join(f"{s.name} ({s.type})" for s in config.sensors) + ")")
 
 
 @config_app.command("list")

@@ -15,7 +15,8 @@ Autoferry runner alike.
 from __future__ import annotations
 
 import math
-from typing import Annotated, Literal
+from pathlib import Path
+from typing import Annotated, Any, Literal
 
 from pydantic import Field, model_validator
 
@@ -36,6 +37,7 @@ __all__ = [
     "TrackingConfig",
     "tracker_config_from_dict",
     "fusion_config_from_dict",
+    "load_tracking_config",
 ]
 
 class SensorModelConfig(StrictModel):
@@ -314,6 +316,21 @@ class TrackingConfig(StrictModel):
     )
     fusion: FusionConfig = FusionConfig(min_sources=1)
 
+    @model_validator(mode="before")
+    @classmethod
+    def _merge_kind_defaults(cls, data: Any) -> Any:
+        """A partial kind section (``lidar: {position_sigma_m: 0.3}``) keeps that kind's other
+        defaults (``cluster_radius_m: 3.0``), not the class defaults of the model."""
+        if not isinstance(data, dict):
+            return data
+        merged = dict(data)
+        for name in (*_KIND_FIELDS.values(), "tracker", "fusion"):
+            given = data.get(name)
+            if isinstance(given, dict):
+                default = cls.model_fields[name].default
+                merged[name] = {**default.model_dump(exclude_unset=True), **given}
+        return merged
+
     def sensor_model(
         self, name: str, kind: str, sensor_max_range_m: float | None = None
     ) -> SensorModelConfig:
@@ -337,3 +354,20 @@ class TrackingConfig(StrictModel):
             name: self.sensor_model(name, kind, max_range) for name, (kind, max_range) in sensors.items()
         }
         return TrackerConfig(sensors=models, **self.tracker.model_dump())
+
+
+#: tracking settings of data sets that are not a seawatch platform (``autoferry``)
+TRACKING_PRESET_DIR = Path(__file__).resolve().parent.parent / "presets" / "tracking"
+
+
+def load_tracking_config(path_or_preset: str | Path) -> TrackingConfig:
+    """A ``tracking:`` section from a YAML file, or a shipped one by name (``"autoferry"``)."""
+    from seawatch.config.base import read_yaml
+
+    path = Path(path_or_preset)
+    if not path.suffix and not path.exists():
+        path = TRACKING_PRESET_DIR / f"{path_or_preset}.yaml"
+        if not path.is_file():
+            known = ", ".join(sorted(p.stem for p in TRACKING_PRESET_DIR.glob("*.yaml")))
+            raise ConfigError(f"unknown tracking preset {str(path_or_preset)!r}; available: {known}")
+    return validate_model(TrackingConfig, read_yaml(path), str(path), ConfigError)

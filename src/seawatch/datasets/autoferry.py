@@ -33,7 +33,12 @@ from pathlib import Path
 
 import numpy as np
 
-from seawatch.config.tracking import FusionConfig, SensorModelConfig, TrackerConfig
+from seawatch.config.tracking import (
+    FusionConfig,
+    TrackerConfig,
+    TrackingConfig,
+    load_tracking_config,
+)
 from seawatch.tracking.scan import Scan
 
 __all__ = [
@@ -156,31 +161,19 @@ def load_scenario(folder: Path, sensors: set[str] | None = None) -> AutoferrySce
     return AutoferryScenario(folder.name, scans, targets, out_of_order, counts)
 
 
+#: the platform type of each Autoferry sensor (what its section of the tracking preset is)
+SENSOR_TYPES = {"lidar": "lidar", "radar": "marine_radar", "eo": "camera", "ir": "camera"}
+
+
+def autoferry_tracking() -> TrackingConfig:
+    """The shipped tracking settings of the milliAmpere sensors (``presets/tracking/autoferry.yaml``)."""
+    return load_tracking_config("autoferry")
+
+
 def autoferry_tracker_config(sensors: list[str]) -> TrackerConfig:
-    """Tracker settings for the milliAmpere sensors (noise from the data's residuals)."""
-    models = {
-        "lidar": SensorModelConfig(
-            measurement="position",
-            position_sigma_m=3.0,
-            cluster_radius_m=12.0,
-            extent_radius_m=30.0,  # R/V Gunnerus is 31 m long: two lidar returns 18-29 m apart
-            max_range_m=150.0,
-        ),
-        "radar": SensorModelConfig(
-            measurement="position", position_sigma_m=6.0, cluster_radius_m=15.0, max_range_m=250.0
-        ),
-        "eo": SensorModelConfig(measurement="bearing", bearing_sigma_deg=2.0, initial_range_sigma_m=80.0),
-        "ir": SensorModelConfig(measurement="bearing", bearing_sigma_deg=3.0, initial_range_sigma_m=80.0),
-    }
-    return TrackerConfig(
-        sensors={s: models[s] for s in sensors},
-        process_noise_mps2=0.5,
-        confirm_hits=3,
-        confirm_window=5,
-        delete_after_misses=5,
-        delete_after_s=8.0,
-        max_position_sigma_m=80.0,
-    )
+    """Tracker settings for the milliAmpere sensors (noise from the data's residuals), through the
+    same mapping as ``seawatch run`` (:meth:`TrackingConfig.tracker_config`)."""
+    return autoferry_tracking().tracker_config({s: (SENSOR_TYPES[s], None) for s in sensors})
 
 
 def autoferry_fusion_config() -> FusionConfig:
@@ -205,12 +198,4 @@ def autoferry_fusion_config() -> FusionConfig:
       only while a lidar or radar track supports them; merging stays off (it merges the
       side-by-side targets of scenario 4).
     """
-    return FusionConfig(
-        merge_distance_m=0.0,
-        max_track_misses=1,
-        confirmation="evidence",
-        detection_probability={"lidar": 0.95, "radar": 0.95, "eo": 0.95, "ir": 0.95},
-        clutter_hit_probability={"lidar": 0.45, "radar": 0.50, "eo": 0.90, "ir": 0.90},
-        prior_existence_probability=0.35,
-        report_probability=0.5,
-    )
+    return autoferry_tracking().fusion

@@ -120,8 +120,6 @@ class _Pipeline:
 
     def __init__(self, world, camera_hz: float = 2.0, camera_scale: float = 0.5,
                  post_min_height_m: float = 1.0) -> None:
-        from seawatch.config.processing import LidarProcessingConfig
-        from seawatch.config.tracking import SensorModelConfig, TrackerConfig
         from seawatch.pointcloud import LidarObstacleDetector
         from seawatch.sim.camera import CameraSimulator
         from seawatch.sim.lidar import LidarSimulator
@@ -131,12 +129,11 @@ class _Pipeline:
         lidar_cfg = cfg.sensors_of_type("lidar")[0]
         self.lidar_name = lidar_cfg.name
         self.lidar = LidarSimulator(world, lidar_cfg)
-        self.detector = LidarObstacleDetector(LidarProcessingConfig(
-            max_range_m=lidar_cfg.max_range_m, azimuth_limit_deg=min(180.0, lidar_cfg.azimuth_limit_deg)))
-        self.tracker = Tracker(TrackerConfig(
-            sensors={self.lidar_name: SensorModelConfig(measurement="position", position_sigma_m=0.3,
-                                                        cluster_radius_m=1.5)},
-            delete_after_s=3.0, confirm_hits=3, confirm_window=5, initial_speed_sigma_mps=1.0), name="lidar")
+        # the platform's processing and tracking sections, through the mapping seawatch run uses
+        # (the wamv preset carries the missions' lidar tracker settings)
+        self.detector = LidarObstacleDetector(cfg.processing.lidar_for(lidar_cfg))
+        self.tracker = Tracker.from_config(
+            cfg.tracking.tracker_config({self.lidar_name: ("lidar", lidar_cfg.max_range_m)}), name="lidar")
         self.world = world
         cams = cfg.sensors_of_type("camera")
         self.camera = None

@@ -54,3 +54,13 @@ sensors:
     horizontal_noise_m: 0.5
 pipeline:
   reorder_tolerance_s: 0.1
+tracking:
+  # the lidar tracker of the closed-loop missions (seawatch mission ... --perception pipeline;
+  # chosen on the gate and obstacle-field missions, docs/missions.md): a tight gate on the
+  # lidar's 3 cm clusters and a short memory for the small buoys of a RobotX course
+  tracker:
+    delete_after_s: 3.0
+    initial_speed_sigma_mps: 1.0
+  lidar:
+    position_sigma_m: 0.3
+    cluster_radius_m: 1.5

@@ -1,6 +1,7 @@
 # Bootstraps from nothing: creates .venv when missing, installs seawatch into it, runs.
 #   make test   dev extra, then the test suite
 #   make demo   the main job (see README)
+#   make lint   ruff, the import-layer contract (lint-imports) and mypy (strict on types, geometry, tracking)
 PYTHON ?= python3
 VENV   ?= .venv
 PY      = $(VENV)/bin/python
@@ -34,6 +35,8 @@ bench: $(VENV)/.installed-dev
 
 lint: $(VENV)/.installed-dev
 	$(VENV)/bin/ruff check src tests benchmarks
+	$(VENV)/bin/lint-imports
+	$(VENV)/bin/mypy
 
 clean:
 	rm -rf $(VENV) build dist src/*.egg-info .pytest_cache

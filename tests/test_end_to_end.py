@@ -100,6 +100,10 @@ def test_intact_run_writes_every_output_and_scores_each_stage(intact_run):
     reports = _lines(out / "obstacles.jsonl")
     assert len(reports) == result.reports and 25 <= len(reports) <= 30
     assert [r["stamp_ns"] for r in reports] == sorted(r["stamp_ns"] for r in reports)
+    from seawatch.io.report_schema import ObstacleReport
+
+    for r in reports:  # every line follows the shipped schema
+        ObstacleReport.model_validate(r)
     # the camera chain ran at 2 Hz of the 15 Hz stream, found objects and fed its tracker
     cam = s["camera"]["front"]
     assert cam["frames"] == 45 and cam["processed"] == 6 and cam["before_nav"] == 1
@@ -223,6 +227,10 @@ def test_corrupt_images_duplicates_and_late_messages_are_counted(harbor_bag, tmp
     assert s["reader"]["out_of_order"] >= 3
     assert s["detections"]["front"] > 0  # the other frames still give detections
     assert s["degraded_sensors"] == []
+    # with a reorder window longer than the delay, the intake guard puts the late scans back in order
+    reordered = process_bag(bag, None, overrides={"pipeline.reorder_tolerance_s": 1.0}, **LEAN).summary
+    assert reordered.late_messages == {} and reordered.duplicate_messages == {"lidar": 5}
+    assert reordered.tracker_stats["lidar"]["scans"] == s["tracker_stats"]["lidar"]["scans"] + 3
 
 
 def test_truncated_bag_keeps_what_was_read(harbor_bag, intact_run, tmp_path):

@@ -8,26 +8,31 @@ of the caller's ``__main__`` is re-run) that sends the messages in batches of pi
 pipe (the pipe's buffer bounds how far it reads ahead); ``mode="thread"`` reads in a thread of this process (JPEG decoding and
 zstd release the GIL), ``mode="inline"`` in the caller's loop.
 
-What crosses the process boundary is only what the pipeline uses: a camera frame the pipeline
-will not process (:class:`CameraGate`: decimated, duplicated, late, or before the first nav fix)
-and every IMU sample travel as a :class:`MessageStub` (stamp, sensor, kind, reason) instead of
-their arrays; ground truth of sensors the evaluation does not use is dropped. The reader is
-asked for only what is used: the gate decides as the reader reads each frame
-(``BagReader(decode_images=...)``), so only the frames processed are JPEG-decoded, and only the
-truth streams of ``truth_sensors`` are parsed (``BagReader(truth=...)``). In every mode the
-gate runs where the reader runs (in thread mode, the reader's thread). The same
-:class:`CameraGate` decides in every mode, so the three modes give the same result (tested).
-The reader's ``stats`` and ``warnings`` come back at the end (warnings are re-issued here as
-:class:`~seawatch.io.bag.BagWarning`), and an exception raised by the reader is re-raised in the
-caller.
+The intake guard (:class:`~seawatch.pipeline.intake.IntakeGuard`: time order within
+``pipeline.reorder_tolerance_s``, late, duplicate, unrouted and gap counts) runs where the
+reader runs, on every message the reader yields, so that nothing downstream sees a late or
+duplicated message and frames are decoded only after the order is known. The reader decodes no
+image itself (``BagReader(decode_images=False)``); after the guard, :class:`CameraGate` picks
+the frames the camera chain processes (decimated to ``rate_hz``, none before the first nav
+fix) and only those are JPEG-decoded. What crosses the process boundary is only what the
+pipeline uses: the other camera frames and every IMU sample travel as a :class:`MessageStub`
+(stamp, sensor, kind, reason); ground truth of sensors the evaluation does not use is dropped
+(only the truth streams of ``truth_sensors`` are parsed, ``BagReader(truth=...)``). The same
+guard and gate decide in every mode, so the three modes give the same result (tested). The
+guard's counts come with every batch (``BagSource.intake``), the reader's ``stats`` and
+``warnings`` at the end (warnings are re-issued here as :class:`~seawatch.io.bag.BagWarning`),
+and an exception raised by the reader is re-raised in the caller.
 """
 
 from __future__ import annotations
 
+import subprocess
 import warnings
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from typing import Any
+
+from seawatch.pipeline.intake import IntakeGuard, IntakeStats
 
 __all__ = ["BagSource", "CameraGate", "MessageStub"]
 
@@ -47,13 +52,13 @@ class MessageStub:
 
 class CameraGate:
     """Which camera frames the pipeline processes: after the first nav fix (when ``expect_nav``),
-    not a duplicate or late frame, at most ``rate_hz`` per second of stream time (0 = all)."""
+    at most ``rate_hz`` per second of stream time (0 = all). It sees the intake guard's output,
+    so late and duplicate frames never reach it."""
 
     def __init__(self, rate_hz: float, expect_nav: bool):
         self.rate_hz = float(rate_hz)
         self.expect_nav = bool(expect_nav)
         self.nav_seen = False
-        self.last: dict[str, int] = {}
         self.last_processed: dict[str, int] = {}
 
     def observe_nav(self) -> None:
@@ -61,10 +66,6 @@ class CameraGate:
 
     def decide(self, stamp_ns: int, sensor: str) -> str | None:
         """``None``: process the frame; else the reason it is not processed."""
-        last = self.last.get(sensor)
-        if last is not None and stamp_ns <= last:
-            return "duplicate" if stamp_ns == last else "late"
-        self.last[sensor] = stamp_ns
         if self.expect_nav and not self.nav_seen:
             return "before_nav"
         done = self.last_processed.get(sensor)
@@ -122,15 +123,14 @@ class _ThreadedIterator:
         self._thread.join(timeout=5.0)
 
 
-def _slim(message, gate: CameraGate, camera_sensors: frozenset, truth_sensors: frozenset,
-          reasons: dict | None = None):
+def _slim(message, gate: CameraGate, camera_sensors: frozenset, truth_sensors: frozenset, reader):
     """The message as the pipeline needs it, a stub, or ``None`` (not needed at all).
 
-    ``reasons``: ``(sensor, stamp) -> reason`` of the frames the reader left undecoded because
-    the gate did not take them (see :func:`_reader`).
+    Runs on the intake guard's output (ordered, no late or duplicate messages): camera frames of
+    a chain's camera are decoded here when the gate takes them, the others become stubs.
     """
     from seawatch.io.bag import Truth, TruthMask, UndecodedFrame
-    from seawatch.types import CameraFrame, ImuSample, NavState
+    from seawatch.types import ImuSample, NavState
 
     if isinstance(message, Truth):
         return message if message.sensor in truth_sensors else None
@@ -139,37 +139,38 @@ def _slim(message, gate: CameraGate, camera_sensors: frozenset, truth_sensors: f
     if isinstance(message, ImuSample):
         return MessageStub(message.stamp_ns, message.sensor, message.kind)
     if isinstance(message, UndecodedFrame):
-        reason = (reasons or {}).pop((message.sensor, message.stamp_ns), None)
-        return MessageStub(message.stamp_ns, message.sensor, message.kind, reason)
-    if isinstance(message, NavState):
-        gate.observe_nav()
-    elif isinstance(message, CameraFrame) and message.sensor in camera_sensors and reasons is None:
+        if message.sensor not in camera_sensors:  # a camera without a chain: only counted
+            return MessageStub(message.stamp_ns, message.sensor, message.kind)
         reason = gate.decide(message.stamp_ns, message.sensor)
         if reason is not None:
             return MessageStub(message.stamp_ns, message.sensor, message.kind, reason)
+        try:
+            return message.decode()
+        except ValueError as exc:
+            reader._corrupt(f"{message.sensor}: frame at {message.stamp_ns} skipped ({exc})")
+            return None
+    if isinstance(message, NavState):
+        gate.observe_nav()
     return message
 
 
-def _reader(path, config, topic_map, gate: CameraGate, camera_sensors: frozenset, truth_sensors: frozenset):
-    """``(reader, slimmed messages)``: a :class:`BagReader` that decodes only the frames the gate
-    takes and parses only the truth of ``truth_sensors``, and its messages through :func:`_slim`."""
+def _reader(path, config, topic_map, gate: CameraGate, guard: IntakeGuard, camera_sensors: frozenset,
+            truth_sensors: frozenset):
+    """``(reader, slimmed messages)``: a :class:`BagReader` that decodes no frame itself and parses
+    only the truth of ``truth_sensors``; its messages go through the intake guard, then
+    :func:`_slim` (which decodes the frames the gate takes)."""
     from seawatch.io.bag import BagReader
 
-    reasons: dict = {}
-
-    def decode(stamp_ns: int, sensor: str) -> bool:
-        # frames of cameras without a chain are not decoded: the pipeline only counts them
-        reason = gate.decide(stamp_ns, sensor) if sensor in camera_sensors else None
-        if sensor in camera_sensors and reason is None:
-            return True
-        reasons[(sensor, stamp_ns)] = reason
-        return False
-
-    reader = BagReader(path, config, topic_map, truth=truth_sensors, decode_images=decode)
+    reader = BagReader(path, config, topic_map, truth=truth_sensors, decode_images=False)
 
     def messages():
         for message in reader:
-            slim = _slim(message, gate, camera_sensors, truth_sensors, reasons)
+            for accepted in guard.push(message):
+                slim = _slim(accepted, gate, camera_sensors, truth_sensors, reader)
+                if slim is not None:
+                    yield slim
+        for accepted in guard.flush():
+            slim = _slim(accepted, gate, camera_sensors, truth_sensors, reader)
             if slim is not None:
                 yield slim
 
@@ -178,7 +179,8 @@ def _reader(path, config, topic_map, gate: CameraGate, camera_sensors: frozenset
 
 def _child_main(argv) -> None:
     """Reader process (``python -m seawatch.pipeline.bag_source ARGS_JSON``): length-prefixed
-    pickles on stdout, batches of slimmed messages, then ``("end", stats, warnings, error)``."""
+    pickles on stdout, batches of slimmed messages with the intake guard's counts, then
+    ``("end", stats, warnings, error)``."""
     import json
     import sys
 
@@ -198,15 +200,16 @@ def _child_main(argv) -> None:
     try:
         config = parse_config(args["config"], f"{args['path']} (config)") if args["config"] is not None else None
         gate = CameraGate(args["rate_hz"], args["expect_nav"])
+        guard = IntakeGuard(args["reorder_tolerance_s"], args["known_sensors"])
         cameras, truths = frozenset(args["camera_sensors"]), frozenset(args["truth_sensors"])
-        reader, messages = _reader(args["path"], config, args["topic_map"], gate, cameras, truths)
+        reader, messages = _reader(args["path"], config, args["topic_map"], gate, guard, cameras, truths)
         batch: list = []
         for slim in messages:
             batch.append(slim)
-            if len(batch) >= BATCH:
-                send(("msgs", batch))
+            if len(batch) >= BATCH:  # the guard's counts ride along: an interrupted run keeps them
+                send(("msgs", batch, guard.stats))
                 batch = []
-        send(("msgs", batch))
+        send(("msgs", batch, guard.stats))
     except BrokenPipeError:
         return  # the parent stopped reading
     except BaseException as exc:  # noqa: BLE001 - handed to the parent
@@ -222,28 +225,35 @@ def _child_main(argv) -> None:
 class BagSource:
     """Iterate the pipeline's messages of a bag (see the module docstring).
 
-    ``stats`` / ``warnings``: the reader's, valid after the iteration.
+    ``stats`` / ``warnings``: the reader's, valid after the iteration; ``intake``: the intake
+    guard's counts (:class:`~seawatch.pipeline.intake.IntakeStats`), current as messages arrive.
     """
 
     def __init__(self, path, config, topic_map, mode: str, rate_hz: float, expect_nav: bool,
-                 camera_sensors, truth_sensors):
+                 camera_sensors, truth_sensors, reorder_tolerance_s: float = 0.0,
+                 known_sensors: Iterable[str] | None = None):
         if mode not in ("process", "thread", "inline"):
             raise ValueError(f"reader mode: expected process, thread or inline, got {mode!r}")
         self.path, self.config, self.topic_map, self.mode = path, config, topic_map, mode
         self.rate_hz, self.expect_nav = float(rate_hz), bool(expect_nav)
         self.camera_sensors = frozenset(camera_sensors)
         self.truth_sensors = frozenset(truth_sensors)
+        self.reorder_tolerance_s = float(reorder_tolerance_s)
+        self.known_sensors = None if known_sensors is None else sorted(known_sensors)
+        self.intake = IntakeStats()
         self.stats: dict[str, Any] = {}
         self.warnings: list[str] = []
-        self._process = None
-        self._thread_iter = None
+        self._process: subprocess.Popen[bytes] | None = None
+        self._thread_iter: _ThreadedIterator | None = None
 
     def __iter__(self) -> Iterator[Any]:
         if self.mode == "process":
             yield from self._from_process()
             return
         gate = CameraGate(self.rate_hz, self.expect_nav)
-        reader, source = _reader(self.path, self.config, self.topic_map, gate, self.camera_sensors,
+        guard = IntakeGuard(self.reorder_tolerance_s, self.known_sensors)
+        self.intake = guard.stats
+        reader, source = _reader(self.path, self.config, self.topic_map, gate, guard, self.camera_sensors,
                                  self.truth_sensors)
         if self.mode == "thread":  # the gate decides in the reader's thread, in reading order
             self._thread_iter = source = _ThreadedIterator(source)
@@ -254,7 +264,6 @@ class BagSource:
 
     def _from_process(self) -> Iterator[Any]:
         import json
-        import subprocess
         import sys
 
         from seawatch.io.bag import BagWarning
@@ -262,19 +271,22 @@ class BagSource:
 
         args = {"path": str(self.path), "topic_map": self.topic_map, "rate_hz": self.rate_hz,
                 "expect_nav": self.expect_nav, "camera_sensors": sorted(self.camera_sensors),
-                "truth_sensors": sorted(self.truth_sensors),
+                "truth_sensors": sorted(self.truth_sensors), "reorder_tolerance_s": self.reorder_tolerance_s,
+                "known_sensors": self.known_sensors,
                 "config": None if self.config is None else self.config.model_dump(mode="json")}
         # a fresh interpreter (not multiprocessing): nothing of the caller's __main__ is re-run
-        self._process = subprocess.Popen([sys.executable, "-m", "seawatch.pipeline.bag_source", json.dumps(args)],
-                                         stdout=subprocess.PIPE, bufsize=1 << 20)
-        stream = self._process.stdout
+        process = subprocess.Popen([sys.executable, "-m", "seawatch.pipeline.bag_source", json.dumps(args)],
+                                   stdout=subprocess.PIPE, bufsize=1 << 20)
+        self._process = process
+        stream = process.stdout
         try:
             while True:
                 item = read_item(stream)
                 if item is None:
-                    code = self._process.wait()
+                    code = process.wait()
                     raise RuntimeError(f"{self.path}: the bag reader process ended early (exit code {code})")
                 if item[0] == "msgs":
+                    self.intake = item[2]
                     yield from item[1]
                     continue
                 _, self.stats, self.warnings, error = item
@@ -293,7 +305,8 @@ class BagSource:
             proc, self._process = self._process, None
             if proc.poll() is None:
                 proc.terminate()
-            proc.stdout.close()
+            if proc.stdout is not None:
+                proc.stdout.close()
             proc.wait(timeout=5.0)
 
 

@@ -112,6 +112,9 @@ def _child_main() -> None:
             chain = CameraChain(item[1], item[2])
             continue
         _, frame, nav, keep = item
+        if chain is None:
+            raise RuntimeError("camera worker: a frame arrived before its init message")
+        result: tuple[str, object]
         try:
             result = ("ok", chain.process(frame, nav, keep))
         except Exception as exc:  # noqa: BLE001 - handed to the parent's future

@@ -79,7 +79,8 @@ class _OwnshipHistory:
     interpolated, extrapolated with the latest velocity and turn rate (sensors look ahead)."""
 
     def __init__(self) -> None:
-        self.t, self.states = [], []
+        self.t: list[float] = []
+        self.states: list[tuple[float, ...]] = []
 
     def push(self, t: float, boat: BoatModel) -> None:
         self.t.append(t)
@@ -150,7 +151,7 @@ class _Pipeline:
         self.colour_full_weight_m = 15.0  # colour reads closer than this count fully, farther ~ 1/range^2
         self.vote_fade = 0.8  # per camera frame (2 Hz: older reads fade with ~2.5 s)
         self.heights: dict[int, float] = {}
-        self.colours: dict[int, dict[str, int]] = {}
+        self.colours: dict[int, dict[str, float]] = {}
 
     def step(self, t: float):
         from seawatch.tracking.tracker import Scan
@@ -191,7 +192,7 @@ class _Pipeline:
         from seawatch.geometry.transforms import OPTICAL_FROM_BODY_ROTATION
 
         posts = [(tr, tr.x) for tr in tracks if self.heights.get(tr.track_id, 0.0) >= self.post_min_height_m]
-        if not posts:
+        if not posts or self.camera is None:
             return
         image, _ = self.camera.render(t)
         wfc = self.world.world_from_sensor(self.camera_name, t)
@@ -224,7 +225,7 @@ class _Pipeline:
         if self.heights.get(track_id, 0.0) >= self.post_min_height_m:
             votes = self.colours.get(track_id)
             if votes:
-                return f"post_{max(votes, key=votes.get)}"
+                return f"post_{max(votes, key=lambda k: votes[k])}"
             return "post"
         return "buoy"
 
@@ -308,9 +309,10 @@ def run_mission(mission: str, seed: int, perception: str = "truth", max_time_s: 
         boat.step(cmd_heading, cmd_speed, dt)
         history.push(t + dt, boat)
         traj.append((t + dt, boat.x, boat.y))
-    traj = np.array(traj)
+    trajectory = np.array(traj)
     world.set_ownship_provider(history)
-    outcome = _score(mission, seed, perception, world, scenario, traj, finished_t, half_beam, wmap, plan_mission)
+    outcome = _score(mission, seed, perception, world, scenario, trajectory, finished_t, half_beam, wmap,
+                     plan_mission)
     outcome.wall_s = time.perf_counter() - wall0
     outcome.replans = getattr(getattr(plan_mission, "nav", None), "replans", 0)
     outcome.map_entries = [{"label": e.label, "xy": e.xy.tolist(), "radius_m": e.safety_radius_m,

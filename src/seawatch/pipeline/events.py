@@ -41,7 +41,7 @@ class RunContext:
     mounts: dict[str, RigidTransform]
     land: list[np.ndarray] = field(default_factory=list)
     duration_s: float | None = None
-    error: Callable[[str, BaseException, int | None], None] | None = None
+    error: Callable[[str, BaseException, int | None], None] = field(default=lambda stage, exc, stamp: None)
     timer: Any = None
 
 
@@ -129,8 +129,9 @@ class Sink:
         else:
             raise TypeError(f"{self.name}: unknown event {type(event).__name__}")
 
-    def close(self, summary: RunSummary) -> None:
-        """The run is over; ``summary`` is final but for what later sinks add."""
+    def close(self, summary: RunSummary | None) -> None:
+        """The run is over. ``summary``: the finished summary for sinks that set
+        :attr:`needs_summary` (final but for what later sinks add), else ``None``."""
 
     def on_nav(self, event: NavEvent) -> None: ...
 

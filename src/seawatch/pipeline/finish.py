@@ -27,7 +27,7 @@ def degraded_sensors(run: Run, cameras: dict[str, dict[str, Any]]) -> list[Degra
     """Sensors without messages, silent for long, or cameras whose frames mostly gave nothing."""
     from seawatch.pipeline.run import DEGRADED_CAMERA_FRACTION, SILENT_PERIODS
 
-    stats = run.guard.stats
+    stats = run.source.intake
     out = []
     for cfg in run.config.sensors:
         name = cfg.name
@@ -69,7 +69,7 @@ def build_summary(run: Run) -> RunSummary:
     evaluation = run.evaluation_sink.evaluation
     scores = evaluation.scores()
     timer = run.timer
-    stats = run.guard.stats
+    stats = source.intake
     camera_settings = run.config.processing.camera
     return RunSummary(
         bag=str(run.bag),

@@ -8,7 +8,8 @@ A run is::
 * **source** (:mod:`seawatch.pipeline.bag_source`): the bag is read in a child process, a
   thread or inline; the vessel pose comes from the recorded GNSS fix and IMU attitude;
 * **intake guard** (:mod:`seawatch.pipeline.intake`): time order within
-  ``pipeline.reorder_tolerance_s``, late, duplicate, unrouted and gap counts, in one place;
+  ``pipeline.reorder_tolerance_s``, late, duplicate, unrouted and gap counts, in one place
+  (it runs beside the reader, so frames are decoded after their order is known);
 * **chains** (:mod:`seawatch.pipeline.chains`): built by name from ``pipeline.chains`` (default:
   by sensor type), parameterised by ``processing``; each gives scans for its sensor's tracker
   and events for the sinks;
@@ -195,8 +196,6 @@ class Run:
 
     def __init__(self, bag: Path, out_dir: Path | None, config: SeawatchConfig | None, options: RunOptions,
                  topic_map: dict[str, str] | None, overrides: dict[str, Any] | None):
-        from seawatch.pipeline.intake import IntakeGuard
-
         self.wall_start = time.perf_counter()
         self.bag, self.options, self.topic_map = Path(bag), options, topic_map
         config, self.scenario, self.reader = _load(self.bag, config, topic_map)
@@ -207,7 +206,6 @@ class Run:
         self.mounts = {s.name: RigidTransform.from_euler_rpy(*s.mount.rpy, translation=s.mount.translation)
                        for s in config.sensors}
         self.land = [np.asarray(a.polygon, float) for a in self.scenario.land] if self.scenario else []
-        self.guard = IntakeGuard(config.pipeline.reorder_tolerance_s, self.types)
         self.timer = StageTimer()
         self.errors: dict[str, dict] = {}
         self.camera_mode, camera_why = execution_mode(options.camera_worker)
@@ -254,8 +252,8 @@ class Run:
 
         self.out_dir = Path(out_dir) if out_dir is not None else None
         self.not_yet: list[str] = []
-        sinks: list[Sink] = [EvaluationSink(self.trackers, self.config.processing.camera.detect_scale)]
-        self.evaluation_sink = sinks[0]
+        self.evaluation_sink = EvaluationSink(self.trackers, self.config.processing.camera.detect_scale)
+        sinks: list[Sink] = [self.evaluation_sink]
         self.report_sink = ReportHtmlSink(self.options.samples, self.options.history_period_s, SCORING_RANGE_M,
                                           write_html=self.options.report_html)
         if self.out_dir is not None:
@@ -315,18 +313,15 @@ class Run:
         truth = {"world", *cameras, *(s.name for s in self.config.sensors if s.type in ("lidar", "mmwave_radar"))}
         source = BagSource(self.bag, self.config, self.topic_map, self.reader_mode,
                            self.config.processing.camera.rate_hz, bool(self.config.sensors_of_type("gnss")),
-                           cameras, truth)
+                           cameras, truth, self.config.pipeline.reorder_tolerance_s, self.types)
         self.source = source
         try:
             t_read = time.perf_counter()
-            for message in source:
+            for message in source:  # in time order: the intake guard ran where the reader runs
                 self.timer.add("read (main thread)", time.perf_counter() - t_read)
-                for accepted in self.guard.push(message):
-                    self._step(accepted)
+                self._step(message)
                 progress.update(((self.stream_stamp or 0) - (self.first_stamp or 0)) * 1e-9)
                 t_read = time.perf_counter()
-            for accepted in self.guard.flush():
-                self._step(accepted)
             self._flush_chains(None)
         except KeyboardInterrupt:
             self.interrupted = True
@@ -344,9 +339,11 @@ class Run:
             self.next_tick = stamp + self.period_ns
         if self.stream_stamp is None or stamp > self.stream_stamp:
             self.stream_stamp = stamp
-        while stamp >= self.next_tick:
-            self._tick(self.next_tick)
-            self.next_tick += self.period_ns
+        tick = self.next_tick if self.next_tick is not None else stamp + self.period_ns
+        while stamp >= tick:
+            self._tick(tick)
+            tick += self.period_ns
+        self.next_tick = tick
         if str(message.kind).startswith("truth"):
             self._truth(message)
             return
@@ -354,9 +351,10 @@ class Run:
             if isinstance(message, NavState):
                 self._nav(message)
                 return
-            chain = self.chains.get(message.sensor)
+            sensor = message.sensor
+            chain = self.chains.get(sensor)
             if chain is not None and isinstance(message, chain.messages):
-                self._outputs(message.sensor, chain.handle(message, self.pose))
+                self._outputs(sensor, chain.handle(message, self.pose))
         except Exception as exc:  # noqa: BLE001 - one bad message must not stop the run
             self._error(f"{message.sensor}/{message.kind}", exc, stamp)
 

@@ -41,8 +41,6 @@ class CameraStats(_Record):
     frames: int = 0
     before_nav: int = Field(0, description="frames before the first GNSS fix (not processed)")
     decimated: int = Field(0, description="frames skipped by processing.camera.rate_hz")
-    duplicate: int = 0
-    late: int = 0
     processed: int = 0
     denoised: int = 0
     boxes: int = 0

@@ -66,7 +66,7 @@ class ChainContext:
     land: list = field(default_factory=list)  # charted land polygons (K x 2 ENU arrays)
     camera_worker: str = "inline"  # process | thread | inline
     timer: Any = None  # StageTimer of the run
-    error: Callable[[str, BaseException, int | None], None] | None = None
+    error: Callable[[str, BaseException, int | None], None] = field(default=lambda stage, exc, stamp: None)
     want_sample: Callable[[str, int], bool] | None = None
 
 

@@ -136,14 +136,15 @@ class CameraSensorChain(SensorChain):
         """Bearing (ENU, from the heading) and monocular range of each detection."""
         from seawatch.tracking.tracker import Scan
 
+        assert item.nav is not None  # frames without a fix give no scan (see _output)
         base = pose_from_nav(item.nav, self.context.plane).translation[:2]
         dets = res.detections
         if not dets:
             return Scan(item.frame.stamp_ns, self.sensor, np.zeros((0, 2)), origin=base)
         yaw = item.nav.yaw
-        z = np.array([[yaw + d.bearing, d.range_m] for d in dets])
+        z = np.array([[yaw + _value(d.bearing), _value(d.range_m)] for d in dets])
         z[:, 0] = wrap_angle(z[:, 0])
-        R = np.array([np.diag([d.bearing_sigma ** 2, d.range_sigma_m ** 2]) for d in dets])
+        R = np.array([np.diag([_value(d.bearing_sigma) ** 2, _value(d.range_sigma_m) ** 2]) for d in dets])
         return Scan(item.frame.stamp_ns, self.sensor, z, R, origin=base, labels=[d.label for d in dets],
                     scores=np.array([d.score for d in dets]))
 
@@ -158,6 +159,13 @@ class CameraSensorChain(SensorChain):
         return {**{k: v for k, v in st.items() if not isinstance(v, Counter)},
                 "skipped": dict(st["skipped"]), "degraded": dict(st["degraded"]),
                 "rate_hz": self.settings.rate_hz, "detect_scale": self.settings.detect_scale}
+
+
+def _value(x: float | None) -> float:
+    """A field the monocular ranger always sets on a camera detection."""
+    if x is None:
+        raise ValueError("a camera detection without bearing or range reached the tracker")
+    return float(x)
 
 
 @register_chain("camera", sensor_types=("camera",))

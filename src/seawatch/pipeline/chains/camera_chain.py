@@ -134,18 +134,29 @@ class CameraChain:
     def process(self, frame: CameraFrame, nav: NavState | None = None, keep_image: bool = False) -> CameraResult:
         """Run the chain on one frame (see the module docstring); never raises on image content."""
         out = CameraResult(frame.stamp_ns, frame.sensor)
-        sec = out.seconds
         w, h = int(self.cfg.width), int(self.cfg.height)
         if frame.width != w or frame.height != h:
             out.skipped = f"image size {frame.width}x{frame.height} differs from the config's {w}x{h}"
             return out
+        rgb = self._quality(frame, out, keep_image)
+        if rgb is None:
+            return out
+        found = self._horizon(rgb, nav, out)
+        if found is None:
+            return out
+        line, sigma_px, rot = found
+        self._detect(rgb, frame, line, sigma_px, rot, out)
+        return out
+
+    def _quality(self, frame: CameraFrame, out: CameraResult, keep_image: bool) -> np.ndarray | None:
+        """Step 1: the quality gate (WAM-V III.C); ``None`` when the frame is skipped."""
         t0 = time.perf_counter()
         rgb = as_rgb(frame.image)
         gray = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
         if is_flat(gray):
             out.skipped = "flat image (no contrast)"
-            sec["quality"] = time.perf_counter() - t0
-            return out
+            out.seconds["quality"] = time.perf_counter() - t0
+            return None
         # E on every second pixel of every second row: impulse noise is independent per pixel,
         # so the subsampled estimate equals the full one (43.8 vs 43.9 at salt-and-pepper 0.1
         # on a simulated 1280x720 frame) at a quarter of the cost
@@ -157,9 +168,15 @@ class CameraChain:
         out.quality_e = e
         if keep_image:
             out.image = rgb
-        t1 = time.perf_counter()
-        sec["quality"] = t1 - t0
+        out.seconds["quality"] = time.perf_counter() - t0
+        return rgb
 
+    def _horizon(self, rgb: np.ndarray, nav: NavState | None, out: CameraResult):
+        """Step 2: the horizon with the attitude prior; ``(line, 1-sigma px, rotation)`` or
+        ``None`` when the frame is degraded."""
+        t1 = time.perf_counter()
+        sec = out.seconds
+        w, h = int(self.cfg.width), int(self.cfg.height)
         rot = self.world_from_optical(nav)
         if (rot is not None) != self._with_prior:
             # the first fix (or its loss) changes the estimator: a line found without the prior
@@ -167,7 +184,9 @@ class CameraChain:
             self.filter = HorizonFilter(w)
             self._with_prior = rot is not None
         method = self.options.horizon_method
+        prior = None
         if rot is not None:
+            assert nav is not None  # rot is derived from it
             sigma = DEFAULT_ATTITUDE_SIGMA_RAD
             if nav.attitude_covariance is not None:
                 sigma = max(math.sqrt(max(nav.attitude_covariance[0, 0], nav.attitude_covariance[1, 1])),
@@ -178,7 +197,7 @@ class CameraChain:
             if not _line_in_view(prior.line, w, h):
                 out.degraded = "horizon out of view (camera attitude: no sea/sky boundary in the image)"
                 sec["horizon"] = time.perf_counter() - t1
-                return out
+                return None
             if method in _BAND_METHODS:  # what detect_horizon(method="imu") does, with one prior
                 measured = detect_horizon(rgb, method=method, band=(prior.line, float(prior.info["band_px"])))
                 estimate = fuse_estimates(prior, measured, w, method=f"imu+{method}")
@@ -187,20 +206,26 @@ class CameraChain:
         else:
             estimate = detect_horizon(rgb, method=method)
         filtered = self.filter.update(estimate)
-        t2 = time.perf_counter()
-        sec["horizon"] = t2 - t1
+        sec["horizon"] = time.perf_counter() - t1
         out.horizon_confidence = float(filtered.confidence)
         if filtered.confidence < self.options.min_horizon_confidence or not _line_in_view(filtered.line, w, h):
             out.degraded = f"no horizon found (confidence {filtered.confidence:.2f})"
-            return out
+            return None
         line = filtered.line
         out.horizon = line
         # 1-sigma error of the line for eq. 32's margin: the image method's error at this
         # confidence, never worse than the attitude prior's band when there is one
         sigma_px = self.detector.image_horizon_sigma_px / max(float(filtered.confidence), 1e-3)
-        if rot is not None:
+        if prior is not None:
             sigma_px = min(sigma_px, float(prior.info["band_px"]) / 3.0)
+        return line, sigma_px, rot
 
+    def _detect(self, rgb: np.ndarray, frame: CameraFrame, line: HorizonLine, sigma_px: float, rot,
+                out: CameraResult) -> None:
+        """Steps 3-5: reflections (optional), detection + eq. 32, monocular range."""
+        sec = out.seconds
+        w, h = int(self.cfg.width), int(self.cfg.height)
+        t2 = time.perf_counter()
         if self.options.reflection_removal:
             from seawatch.camera.reflection import remove_reflections
 
@@ -208,7 +233,6 @@ class CameraChain:
             t3 = time.perf_counter()
             sec["reflection"] = t3 - t2
             t2 = t3
-
         s = float(self.options.detect_scale)
         if s < 1.0:
             small = cv2.resize(rgb, (max(2, round(w * s)), max(2, round(h * s))), interpolation=cv2.INTER_AREA)
@@ -226,4 +250,3 @@ class CameraChain:
         out.boxes = boxes
         out.detections = self.ranger.to_detections(boxes, frame.stamp_ns, line, world_from_optical=rot)
         sec["ranging"] = time.perf_counter() - t3
-        return out

@@ -29,7 +29,7 @@ class _LineFile(Sink):
         self.handle = (Path(context.out_dir) / self.filename).open(
             "w", encoding=self.encoding, buffering=1, newline="")
 
-    def close(self, summary: RunSummary) -> None:
+    def close(self, summary: RunSummary | None) -> None:
         self.handle.close()
 
 
@@ -68,6 +68,7 @@ class SummarySink(Sink):
     """
 
     name = "summary.json"
+    needs_summary = True
 
     def open(self, context: RunContext) -> None:
         super().open(context)
@@ -75,7 +76,8 @@ class SummarySink(Sink):
         self.path = Path(context.out_dir) / "summary.json"
         RunSummary(bag=str(context.bag), status="running").write(self.path)
 
-    def close(self, summary: RunSummary) -> None:
+    def close(self, summary: RunSummary | None) -> None:
+        assert summary is not None  # needs_summary
         folder = self.path.parent
         summary.outputs = sorted(p.name for p in folder.iterdir() if p.name in OUTPUT_FILES)
         if "summary.json" not in summary.outputs:

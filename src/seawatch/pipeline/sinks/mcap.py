@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from seawatch.io.foxglove_mcap import PerceptionMcap
 from seawatch.pipeline.events import CameraEvent, CloudEvent, NavEvent, RunContext, Sink, TickEvent
 from seawatch.pipeline.summary import RunSummary
 
@@ -28,26 +29,25 @@ class PerceptionMcapSink(Sink):
 
     def __init__(self, cloud_rate_hz: float = 2.0):
         self.cloud_rate_hz = float(cloud_rate_hz)
-        self.mcap = None
+        self.mcap: PerceptionMcap | None = None
         self.last_cloud: dict[str, int] = {}
         self.calibrated: set[str] = set()
 
     def open(self, context: RunContext) -> None:
         from seawatch.geometry.transforms import camera_optical_from_body
-        from seawatch.io.foxglove_mcap import PerceptionMcap
         from seawatch.mapping.config import MapConfig, safety_class
 
         super().open(context)
         assert context.out_dir is not None
         radii = MapConfig().safety_radius_m
         self.safety_radius = lambda ob: float(radii.get(safety_class(ob.label), radii["obstacle"]))
-        self.mcap = PerceptionMcap(Path(context.out_dir) / "perception.mcap")
+        mcap = self.mcap = PerceptionMcap(Path(context.out_dir) / "perception.mcap")
         for s in context.config.sensors:
             if s.type in ("camera", "lidar", "marine_radar", "mmwave_radar"):
                 mount = context.mounts[s.name]
                 if s.type == "camera":  # the image frame is the optical frame
                     mount = mount @ camera_optical_from_body().inverse()
-                self.mcap.static_transform("base_link", s.frame_id or s.name, mount.translation,
+                mcap.static_transform("base_link", s.frame_id or s.name, mount.translation,
                                            mount.rotation.as_quat())
 
     def _call(self, method: str, *args, **kwargs) -> None:
@@ -92,7 +92,7 @@ class PerceptionMcapSink(Sink):
             self._call("tracks", event.stamp_ns, event.obstacles)
             self._call("obstacle_map", event.stamp_ns, event.obstacles, safety_radius_m=self.safety_radius)
 
-    def close(self, summary: RunSummary) -> None:
+    def close(self, summary: RunSummary | None) -> None:
         if self.mcap is None:
             return
         try:

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from seawatch.geometry.camera import PinholeCamera
 from seawatch.pipeline.events import (
     CameraEvent,
     CloudEvent,
@@ -27,6 +28,7 @@ from seawatch.pipeline.events import (
     TruthEvent,
 )
 from seawatch.pipeline.summary import RunSummary
+from seawatch.reporting.record import SampleFrame
 
 __all__ = ["ReportHtmlSink"]
 
@@ -51,12 +53,12 @@ class ReportHtmlSink(Sink):
         self.write_html = write_html
         self.next_history: dict[str, int] = {}
         self.sample_plan: list[int] | None = None
-        self.samples: dict[tuple[str, int], object] = {}
+        self.samples: dict[tuple[str, int], SampleFrame] = {}
         self.sample_stride = 1
         self.sample_count = 0
         self.recent_lidar: deque = deque(maxlen=8)  # (stamp, xyz in the lidar frame, lidar name)
         self.camera_truth: dict[tuple[str, int], dict] = {}
-        self.cameras: dict[str, object] = {}
+        self.cameras: dict[str, PinholeCamera] = {}
 
     def open(self, context: RunContext) -> None:
         from seawatch.camera.ranging import MonocularRanger
@@ -131,8 +133,6 @@ class ReportHtmlSink(Sink):
             self.recent_lidar.append((event.cloud.stamp_ns, xyz, event.cloud.sensor))
 
     def on_camera(self, event: CameraEvent) -> None:
-        from seawatch.reporting.record import SampleFrame
-
         res = event.result
         if res.image is None:
             return
@@ -172,7 +172,8 @@ class ReportHtmlSink(Sink):
         return uv[inside].astype(np.float32), np.linalg.norm(pts[inside], axis=1).astype(np.float32)
 
     # -- the end ------------------------------------------------------------------------------
-    def close(self, summary: RunSummary) -> None:
+    def close(self, summary: RunSummary | None) -> None:
+        assert summary is not None  # needs_summary
         rec = self.record
         rec.duration_s = summary.stream_seconds
         rec.wall_s = summary.wall_seconds

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 from typing import Any, ClassVar, Literal
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from seawatch._validation import (
     as_array,
@@ -46,9 +47,11 @@ __all__ = [
     "AisSentence",
     "Message",
     "TrackStatus",
+    "ImageEncoding",
 ]
 
 TrackStatus = Literal["tentative", "confirmed", "coasting", "deleted"]
+ImageEncoding = Literal["rgb8", "mono8", "mono16"]
 
 
 def _readonly(arr: np.ndarray) -> np.ndarray:
@@ -57,18 +60,18 @@ def _readonly(arr: np.ndarray) -> np.ndarray:
     return view
 
 
-def _set(obj, name: str, value) -> None:
+def _set(obj: object, name: str, value: object) -> None:
     object.__setattr__(obj, name, value)
 
 
-def _check_unit_interval(name: str, value) -> float:
+def _check_unit_interval(name: str, value: float) -> float:
     value = float(value)
     if not (0.0 <= value <= 1.0):
         raise ValueError(f"{name}: must be in [0, 1], got {value}")
     return value
 
 
-def _check_angle(name: str, value) -> float:
+def _check_angle(name: str, value: float) -> float:
     value = float(value)
     if not math.isfinite(value):
         raise ValueError(f"{name}: must be finite, got {value}")
@@ -79,6 +82,10 @@ class _Message:
     """Common behaviour: a timestamp, the producing sensor and a frame."""
 
     kind: ClassVar[str] = "message"
+    # declared by every message dataclass (plain annotations here, not dataclass fields)
+    stamp_ns: int
+    sensor: str
+    frame_id: str
 
     def _validate_header(self) -> None:
         cls = type(self).__name__
@@ -104,7 +111,7 @@ class CameraFrame(_Message):
     sensor: str
     frame_id: str
     image: np.ndarray
-    encoding: Literal["rgb8", "mono8", "mono16"] = "rgb8"
+    encoding: ImageEncoding = "rgb8"
     kind: ClassVar[str] = "camera_frame"
 
     def __post_init__(self) -> None:
@@ -179,7 +186,7 @@ class PointCloud(_Message):
         stamp_ns: int,
         sensor: str,
         frame_id: str,
-        xyz,
+        xyz: ArrayLike,
         fields: dict[str, Any] | None = None,
     ) -> tuple[PointCloud, int]:
         """Build a cloud from raw sensor points, dropping rows with a non-finite coordinate.

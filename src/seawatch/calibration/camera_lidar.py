@@ -42,18 +42,18 @@ def calibrate_camera_lidar(optical_from_board: list[RigidTransform],
         raise ValueError("calibrate_camera_lidar: one lidar point set per board pose is needed")
     if len(optical_from_board) < 3:
         raise ValueError("calibrate_camera_lidar: needs at least 3 views")
-    nc, dc, nl, dl, pts = [], [], [], [], []
+    cam_normals, cam_dists, lidar_normals, lidar_dists, pts = [], [], [], [], []
     for pose, p in zip(optical_from_board, lidar_board_points, strict=True):
         n = pose.rotation.as_matrix()[:, 2]
         a, b = _towards_origin(n, -float(n @ pose.translation))
-        nc.append(a)
-        dc.append(b)
+        cam_normals.append(a)
+        cam_dists.append(b)
         n2, d2, inl = fit_plane_ransac(p, plane_threshold_m)
         a, b = _towards_origin(n2, d2)
-        nl.append(a)
-        dl.append(b)
+        lidar_normals.append(a)
+        lidar_dists.append(b)
         pts.append(np.asarray(p, float)[inl])
-    nc, nl, dc, dl = map(np.asarray, (nc, nl, dc, dl))
+    nc, nl, dc, dl = map(np.asarray, (cam_normals, lidar_normals, cam_dists, lidar_dists))
     if np.linalg.matrix_rank(nc, tol=0.05) < 3:
         raise ValueError("calibrate_camera_lidar: board normals are (nearly) parallel; tilt the board")
     rot, _ = Rotation.align_vectors(nc, nl)

@@ -29,8 +29,8 @@ def board_object_points(columns: int, rows: int, square_m: float) -> np.ndarray:
 def find_board_corners(image: np.ndarray, columns: int, rows: int) -> np.ndarray | None:
     """Sub-pixel inner corners ``(rows*columns) x 2`` or ``None`` when the board is not found."""
     gray = image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_RGB2GRAY)
-    ok, corners = cv2.findChessboardCorners(gray, (columns, rows),
-                                            cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE)
+    ok, corners = cv2.findChessboardCorners(
+        gray, (columns, rows), flags=cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE)
     if not ok:
         return None
     corners = cv2.cornerSubPix(gray, corners, (5, 5), (-1, -1), _SUBPIX)
@@ -66,8 +66,8 @@ def calibrate_intrinsics(images, columns: int, rows: int, square_m: float,
         raise ValueError(f"calibrate_intrinsics: the board was found in {len(used)} images; need 3")
     flags = 0 if n_distortion == 5 else cv2.CALIB_FIX_K3
     rms, K, dist, rvecs, tvecs = cv2.calibrateCamera(obj_pts, img_pts, (w, h), None, None, flags=flags)
-    dist = np.asarray(dist, float).ravel()[:5]
-    cam = PinholeCamera(w, h, K[0, 0], K[1, 1], K[0, 2], K[1, 2], dist)
+    coefficients = np.asarray(dist, float).ravel()[:5]
+    cam = PinholeCamera(w, h, K[0, 0], K[1, 1], K[0, 2], K[1, 2], coefficients)
     poses = [_pose(r, t) for r, t in zip(rvecs, tvecs, strict=True)]
     return IntrinsicsResult(cam, float(rms), poses, used)
 

@@ -26,7 +26,7 @@ def project_points_to_boxes(clusters: list[np.ndarray], camera: PinholeCamera,
                             optical_from_sensor: RigidTransform, min_depth_m: float = 0.5):
     """One image box ``[u_min, v_min, u_max, v_max]`` (clipped to the image) per cluster of
     sensor-frame points, or ``None`` when no point is in front of the camera or in view."""
-    boxes = []
+    boxes: list[np.ndarray | None] = []
     for pts in clusters:
         q = optical_from_sensor.apply(np.asarray(pts, float).reshape(-1, 3))
         q = q[q[:, 2] > min_depth_m]

@@ -27,9 +27,11 @@ the window it completes (``[]`` in between).
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import cv2
 import numpy as np
+from numpy.typing import NDArray
 
 from seawatch.camera.detect.base import BoxDetection, self_mask_image
 from seawatch.camera.image import as_rgb, is_flat
@@ -68,7 +70,7 @@ def region_grow(points: np.ndarray, flows: np.ndarray, link_px: float, link_angl
             i = stack.pop()
             for j in np.nonzero(adj[i] & (labels < 0))[0]:
                 labels[j] = current
-                stack.append(j)
+                stack.append(int(j))
         current += 1
     return labels
 
@@ -122,10 +124,11 @@ class FlowObstacleDetector:
         return self._tracks is None
 
     def reset(self) -> None:
-        self._prev = None
-        self._tracks: np.ndarray | None = None  # K x 2 current positions
-        self._start = None
-        self._path = None
+        # window state: all None between windows, all set while one is open
+        self._prev: np.ndarray | None = None  # last gray frame
+        self._tracks: NDArray[np.float32] | None = None  # K x 2 current positions
+        self._start: NDArray[np.float32] | None = None  # K x 2 positions at the window's start
+        self._path: NDArray[np.float64] | None = None  # K path lengths (px)
         self._count = 0
         self.stats: dict = {}
 
@@ -164,9 +167,10 @@ class FlowObstacleDetector:
             self._count = 1
             self.stats = {"corners": len(self._tracks)}
             return []
+        assert self._prev is not None and self._start is not None and self._path is not None  # window open
         if len(self._tracks):
-            lk = dict(winSize=(15, 15), maxLevel=3,
-                      criteria=(cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 20, 0.03))
+            lk: dict[str, Any] = dict(winSize=(15, 15), maxLevel=3,
+                                      criteria=(cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 20, 0.03))
             p0 = self._tracks.reshape(-1, 1, 2)
             p1, st1, _ = cv2.calcOpticalFlowPyrLK(self._prev, gray, p0, None, **lk)
             p0b, st2, _ = cv2.calcOpticalFlowPyrLK(gray, self._prev, p1, None, **lk)
@@ -204,6 +208,8 @@ class FlowObstacleDetector:
             vv = r * np.arange(hq) + 0.5 * (r - 1)
             region &= (a * uu)[None, :] + (b * vv + c)[:, None] > self.margin_px
         med, sig = row_water_model(lab_q, region)
+        sigma = self.verify_sigma
+        assert sigma is not None  # update() verifies only when it is set
         kept = []
         for det in boxes:
             u0, v0, u1, v1 = det.box
@@ -213,13 +219,14 @@ class FlowObstacleDetector:
             rows = np.clip(np.arange(r0, r1) // r, 0, hq - 1)
             d = ((lab[r0:r1, c0:c1] - med[rows][:, None, :]) / sig[rows][:, None, :])
             peak = float(np.sqrt((d * d).sum(axis=2)).max()) if d.size else 0.0
-            if peak >= self.verify_sigma:
+            if peak >= sigma:
                 kept.append(BoxDetection(det.box, det.label, det.score, {**det.attributes, "contrast_sigma": peak}))
         self.stats["verified"] = len(kept)
         return kept
 
     def _cluster(self) -> list[BoxDetection]:
         pts, start, path = self._tracks, self._start, self._path
+        assert pts is not None and start is not None and path is not None  # called at a window's end
         net = np.hypot(*(pts - start).T) if len(pts) else np.zeros(0)
         with np.errstate(invalid="ignore", divide="ignore"):
             steady = np.where(path > 1.0, net / np.maximum(path, 1e-9), 1.0) >= self.min_steadiness

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -41,6 +42,9 @@ from seawatch.geometry.horizon import (
     range_sigma_from_pixel_sigma,
 )
 from seawatch.types import Detection
+
+if TYPE_CHECKING:
+    from seawatch.config import CameraConfig
 
 __all__ = ["MonocularRanger", "RangeBearing"]
 
@@ -92,7 +96,7 @@ class MonocularRanger:
         self.sensor = sensor
 
     @classmethod
-    def from_config(cls, camera_config, **kwargs) -> MonocularRanger:
+    def from_config(cls, camera_config: CameraConfig, **kwargs) -> MonocularRanger:
         """From a :class:`~seawatch.config.CameraConfig` (intrinsics, mount height and rotation)."""
         from seawatch.geometry.transforms import RigidTransform
 

@@ -73,8 +73,9 @@ def remove_reflections(image, horizon=None, min_area_px: float = 12.0, max_area_
             # step 3: a straight segment on the contour (the object's side or waterline)
             roi = np.zeros((bh + 2, bw + 2), np.uint8)
             cv2.drawContours(roi, [c - [x - 1, y - 1]], -1, 255, 1)
-            roi &= boundary[max(y - 1, 0):y + bh + 1, max(x - 1, 0):x + bw + 1][:roi.shape[0], :roi.shape[1]] \
-                if roi.shape == boundary[max(y - 1, 0):y + bh + 1, max(x - 1, 0):x + bw + 1].shape else roi
+            window = boundary[max(y - 1, 0):y + bh + 1, max(x - 1, 0):x + bw + 1]
+            # cv2 stubs type morphologyEx's result as any integer/floating array (it is uint8 here)
+            roi &= window[:roi.shape[0], :roi.shape[1]] if roi.shape == window.shape else roi  # type: ignore[arg-type]
             segs = cv2.HoughLinesP(roi, 1, np.pi / 90, threshold=min_line_px, minLineLength=min_line_px, maxLineGap=2)
             if segs is None:
                 continue

@@ -14,6 +14,7 @@ import time
 from contextlib import nullcontext
 from functools import partial
 from pathlib import Path
+from typing import Any
 
 import typer
 
@@ -211,7 +212,7 @@ def eval_horizon(
 
     cv2.setNumThreads(int(threads))
     samples = _horizon_samples(simulate, bag, images, labels, frames, weather, sea_state, time_of_day, seed)
-    kwargs = {}
+    kwargs: dict[str, Any] = {}
     base, _, fused = method.partition("+")
     image_method = fused if base == "imu" and fused else None
     if (image_method or base) == "svm":
@@ -416,6 +417,8 @@ def doc_tables(named: dict[str, dict]) -> str:
             ablation.append(f"| {run} | {a['tp@AP50']} | {b['tp@AP50']} | {a['tp@AP50'] - b['tp@AP50']} | "
                             f"{a['fp@AP50']} | {b['fp@AP50']} | {100 * cut:.0f} % |")
         main = result.get("eq32") or result.get("flow")
+        if main is None:
+            raise ValueError(f"{run}: a detection result holds 'eq32' (classical) or 'flow' (flow run)")
         for c, v in main["classes"].items():
             if v["AP50"]["n_truth"] > 0:
                 classes.setdefault(c, {})[run] = (f"{_f3(v['AP50']['ap'])} / {_f3(v['AP35']['ap'])} "

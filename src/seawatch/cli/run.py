@@ -8,7 +8,7 @@ format (wraps :func:`seawatch.io.convert.convert_bag`).
 from __future__ import annotations
 
 import sys
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 import typer
@@ -101,7 +101,7 @@ def _run_options(mcap: bool, report: bool, progress: bool, workers: bool | None)
 
 def _overrides(config: str | None, camera_rate: float | None = None, detect_scale: float | None = None,
                reflection: bool | None = None, horizon: str | None = None, fusion_rate: float | None = None,
-               assignments: list[str] = ()) -> dict:
+               assignments: Sequence[str] = ()) -> dict:
     """The config fields this run replaces (flags and ``--set``), checked now against the platform
     config (or the ``simulated`` preset when the bag carries its own): exit 2 naming a bad field."""
     import yaml

@@ -34,7 +34,7 @@ def _resolve_scenario(scenario: str, seed: int | None, duration: float | None):
             config_dir = source.resolve().parent
         else:
             fail(f"unknown scenario {scenario!r}: not a preset ({', '.join(preset_names())}) and not a file")
-        overrides = {}
+        overrides: dict[str, int | float] = {}
         if seed is not None:
             overrides["seed"] = seed
         if duration is not None:

@@ -77,7 +77,9 @@ class Mount(StrictModel):
     @property
     def rpy(self) -> tuple[float, float, float]:
         """Roll, pitch, yaw in radians."""
-        return tuple(math.radians(a) for a in (self.roll_deg, self.pitch_deg, self.yaw_deg))
+        return (
+            math.radians(self.roll_deg), math.radians(self.pitch_deg), math.radians(self.yaw_deg)
+        )
 
 
 class _Sensor(StrictModel):
@@ -273,7 +275,7 @@ class SeawatchConfig(StrictModel):
     tracking: TrackingConfig = TrackingConfig()
 
     @model_validator(mode="after")
-    def _unique_names(self):
+    def _unique_names(self) -> SeawatchConfig:
         seen: set[str] = set()
         for sensor in self.sensors:
             if sensor.name in seen:

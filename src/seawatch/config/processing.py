@@ -74,9 +74,12 @@ class ChartMaskConfig(_Model):
 
 
 class _Common(_Model):
+    # max_range_m, azimuth_limit_deg and bearing_sigma_rad: a number in the stage configs
+    # (which narrow them), optional (``None``: the sensor's own value) in some chain configs;
+    # declared here so that every model keeps its field order.
     min_range_m: _NonNegative = 0.5
-    max_range_m: _Positive = 60.0
-    azimuth_limit_deg: Annotated[float, Field(gt=0, le=180)] = 45.0
+    max_range_m: _Positive | None = 60.0
+    azimuth_limit_deg: Annotated[float, Field(gt=0, le=180)] | None = 45.0
     voxel_size_m: _NonNegative = Field(0.0, description="0 disables voxel downsampling")
     outlier_method: str = Field("radius", pattern="^(none|radius|statistical)$")
     outlier_radius_m: _Positive = 0.8
@@ -89,11 +92,11 @@ class _Common(_Model):
     land_max_area_m2: _Positive = 1000.0
     chart: ChartMaskConfig = ChartMaskConfig()
     range_sigma_m: _Positive = 0.03
-    bearing_sigma_rad: _Positive = 0.003
+    bearing_sigma_rad: _Positive | None = 0.003
 
 
-class LidarProcessingConfig(_Common):
-    """Lidar chain: crop, outliers, water/spray/hull removal, clustering, land filter."""
+class _LidarFields(_Common):
+    """The fields of :class:`LidarProcessingConfig` and :class:`LidarChainConfig`."""
 
     voxel_size_m: _NonNegative = 0.1
     water_level_m: float = Field(-1.9, description="sea surface height in the sensor frame (m)")
@@ -104,12 +107,18 @@ class LidarProcessingConfig(_Common):
     hull_box: HullBox | None = HullBox()
 
 
-class RadarProcessingConfig(_Common):
-    """Marine radar chain: spokes to cloud, accumulation, clustering, land filter."""
+class LidarProcessingConfig(_LidarFields):
+    """Lidar chain: crop, outliers, water/spray/hull removal, clustering, land filter."""
+
+    max_range_m: _Positive = 60.0
+    azimuth_limit_deg: Annotated[float, Field(gt=0, le=180)] = 45.0
+    bearing_sigma_rad: _Positive = 0.003
+
+
+class _RadarFields(_Common):
+    """The fields of :class:`RadarProcessingConfig` and :class:`MmWaveChainConfig`."""
 
     min_range_m: _NonNegative = 15.0
-    max_range_m: _Positive = 2000.0
-    azimuth_limit_deg: Annotated[float, Field(gt=0, le=180)] = 180.0
     intensity_threshold: _NonNegative = 40.0
     azimuth_offset_deg: float = 0.0
     outlier_method: str = Field("none", pattern="^(none|radius|statistical)$")
@@ -119,7 +128,6 @@ class RadarProcessingConfig(_Common):
     land_max_area_m2: _Positive = 3000.0
     accumulate_sweeps: int = Field(1, ge=1)
     range_sigma_m: _Positive = 1.0
-    bearing_sigma_rad: _Positive = 0.02
     # CFAR along range on the spokes (applied together with intensity_threshold)
     cfar_method: str = Field("ca", pattern="^(none|ca|go|so)$",
                              description="cell-averaging, greatest-of, smallest-of, or none")
@@ -136,6 +144,14 @@ class RadarProcessingConfig(_Common):
     range_resolution_m: _Positive = 2.93
 
 
+class RadarProcessingConfig(_RadarFields):
+    """Marine radar chain: spokes to cloud, accumulation, clustering, land filter."""
+
+    max_range_m: _Positive = 2000.0
+    azimuth_limit_deg: Annotated[float, Field(gt=0, le=180)] = 180.0
+    bearing_sigma_rad: _Positive = 0.02
+
+
 class QualityConfig(_Model):
     """Quality gate settings (WAM-V III.C)."""
 
@@ -149,12 +165,13 @@ class QualityConfig(_Model):
     bm3d_sigma: float = Field(25.0, gt=0, description="BM3D noise standard deviation, grey levels")
 
 
-class LidarChainConfig(LidarProcessingConfig):
+class LidarChainConfig(_LidarFields):
     """``processing.lidar``: the lidar chain of every lidar of the platform."""
 
     max_range_m: _Positive | None = Field(None, description="crop (m); unset: the sensor's max_range_m")
     azimuth_limit_deg: Annotated[float, Field(gt=0, le=180)] | None = Field(
         None, description="pass-through half-angle about x (deg); unset: the sensor's azimuth_limit_deg")
+    bearing_sigma_rad: _Positive = 0.003
     chart_margin_m: _NonNegative = Field(
         2.0, description="charted land (a simulated scenario's) grown by this much before masking")
 
@@ -165,7 +182,7 @@ class MarineRadarChainConfig(RadarProcessingConfig):
     chart_margin_m: _NonNegative = Field(10.0, description="charted land grown by this much (m)")
 
 
-class MmWaveChainConfig(RadarProcessingConfig):
+class MmWaveChainConfig(_RadarFields):
     """``processing.mmwave_radar``: the point list of a 77 GHz radar through the radar cloud chain.
 
     Range crop (the water clutter of the lower beam edge lies within a few metres), planar
@@ -254,7 +271,9 @@ class ProcessingConfig(_Model):
 
     def chart_margin_m(self, kind: str) -> float:
         """How far charted land is grown before masking the chain of sensor type ``kind``."""
-        section = {"lidar": self.lidar, "marine_radar": self.marine_radar, "mmwave_radar": self.mmwave_radar}
+        section: dict[str, LidarChainConfig | MarineRadarChainConfig | MmWaveChainConfig] = {
+            "lidar": self.lidar, "marine_radar": self.marine_radar, "mmwave_radar": self.mmwave_radar,
+        }
         return float(section[kind].chart_margin_m)
 
 

@@ -40,13 +40,9 @@ __all__ = [
     "load_tracking_config",
 ]
 
-class SensorModelConfig(StrictModel):
-    """How one sensor's detections enter a tracker.
-
-    ``measurement``: ``position`` (lidar, radar: 2D position), ``bearing`` (EO/IR camera, an EKF
-    update) or ``bearing_range`` (camera with monocular range). Default noise is used when a
-    detection carries no (or a non-finite) covariance.
-    """
+class _SensorModelFields(StrictModel):
+    """The fields of :class:`SensorModelConfig` and :class:`SensorTrackingConfig` (``max_range_m``:
+    a number in the former, which narrows it, optional in the latter)."""
 
     measurement: Literal["position", "bearing", "bearing_range"] = "position"
     position_sigma_m: PositiveFloat = 2.0
@@ -63,7 +59,9 @@ class SensorModelConfig(StrictModel):
     gate_max_cost: float | None = Field(
         None, gt=0, description="optional extra gate on the chosen cost (its own unit)"
     )
-    max_range_m: PositiveFloat = Field(1.0e4, description="detections farther away are dropped")
+    max_range_m: PositiveFloat | None = Field(
+        1.0e4, description="detections farther away are dropped"
+    )
     cluster_radius_m: NonNegativeFloat = Field(
         0.0,
         description="position detections of one scan closer than this are merged (extended "
@@ -84,6 +82,17 @@ class SensorModelConfig(StrictModel):
     @property
     def bearing_sigma(self) -> float:
         return math.radians(self.bearing_sigma_deg)
+
+
+class SensorModelConfig(_SensorModelFields):
+    """How one sensor's detections enter a tracker.
+
+    ``measurement``: ``position`` (lidar, radar: 2D position), ``bearing`` (EO/IR camera, an EKF
+    update) or ``bearing_range`` (camera with monocular range). Default noise is used when a
+    detection carries no (or a non-finite) covariance.
+    """
+
+    max_range_m: PositiveFloat = Field(1.0e4, description="detections farther away are dropped")
 
 
 class TrackerConfig(StrictModel):
@@ -234,7 +243,7 @@ def fusion_config_from_dict(data, source: str = "fusion") -> FusionConfig:
     return validate_model(FusionConfig, data, source, ConfigError)
 
 
-class SensorTrackingConfig(SensorModelConfig):
+class SensorTrackingConfig(_SensorModelFields):
     """A sensor's measurement model in the ``tracking:`` section; ``max_range_m`` unset means
     the sensor's own ``max_range_m`` (else unlimited)."""
 

@@ -130,7 +130,8 @@ def load_scenario(folder: Path, sensors: set[str] | None = None) -> AutoferrySce
         raise FileNotFoundError(f"{folder}: expected *_detections.json and *_groundTruth.json")
     records = json.loads(det_files[0].read_text())
     truth_records = json.loads(gt_files[0].read_text())
-    scans, counts = [], {}
+    scans: list[Scan] = []
+    counts: dict[str, int] = {}
     for rec in records:
         sensor = AUTOFERRY_SENSORS.get(int(rec["sensorID"]))
         if sensor is None:

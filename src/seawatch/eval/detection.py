@@ -338,7 +338,7 @@ def _sim_camera(preset, seed, weather, sea_state):
     return scenario, cam, CameraSimulator(world, cam)
 
 
-def _sim_attitude(truth, rng, noise_rad):
+def _sim_attitude(truth: dict, rng: np.random.Generator, noise_rad: float) -> tuple[float, float]:
     hz = truth["horizon"]
     return (hz["vessel_roll"] + rng.normal(0.0, noise_rad), hz["vessel_pitch"] + rng.normal(0.0, noise_rad))
 

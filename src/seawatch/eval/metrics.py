@@ -87,7 +87,7 @@ class TrackScorer:
 
     def __init__(self, c: float = 20.0, p: float = 2.0):
         self.c, self.p = c, p
-        self.rows = []
+        self.rows: list[tuple[int, float, float, float, float, float]] = []
         self._last_id: dict = {}
         self._was_tracked: dict = {}
         self.present: dict = {}

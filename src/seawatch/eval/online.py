@@ -162,7 +162,9 @@ class OnlineEvaluation:
 
         horizon_rows, det_rows = [], []
         for name, cfg in self.cameras.items():
-            frames, errors, missing = [], [], 0
+            frames: list[dict] = []
+            errors: list[dict] = []
+            missing = 0
             for _stamp, truth, result in sorted(self._camera_frames.get(name, []), key=lambda f: f[0]):
                 missing += self._horizon_error(truth, result, cfg, errors)
                 frames.append({"detections": _scored_boxes(result), "truth": _truth_rows(truth)})

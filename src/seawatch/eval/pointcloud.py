@@ -123,6 +123,8 @@ def evaluate_sensor(frames, world, sensor: str, *, chart: bool = False, processi
     cfg_sensor = world.config.sensor(sensor)
     radar = cfg_sensor.type == "marine_radar"
     mask = ChartMask([m.polygon for m in world.land], margin_m=2.0) if chart and world.land else None
+    det: LidarObstacleDetector | RadarObstacleDetector
+    bands: tuple[float, ...]
     if radar:
         det = RadarObstacleDetector(processing or radar_processing_from_sensor(cfg_sensor), mask)
         bands = RADAR_BANDS_M
@@ -134,7 +136,8 @@ def evaluate_sensor(frames, world, sensor: str, *, chart: bool = False, processi
     n = 0
     for cloud, truth in frames:
         pose = world.world_from_sensor(sensor, world.time_s(cloud.stamp_ns)) if mask else None
-        if radar and "cell_object_id" in truth:  # a sweep: threshold + CFAR on the spokes
+        if isinstance(det, RadarObstacleDetector) and "cell_object_id" in truth:
+            # a sweep: threshold + CFAR on the spokes
             result = det.run(cloud, pose, cell_fields={"object_id": truth["cell_object_id"]})
         else:
             result = det.run(cloud, pose)
@@ -154,6 +157,7 @@ def simulated_frames(world, sensor: str, times):
     from seawatch.sim.radar import MarineRadarSimulator
 
     cfg = world.config.sensor(sensor)
+    sim: MarineRadarSimulator | LidarSimulator
     if cfg.type == "marine_radar":
         sim = MarineRadarSimulator(world, cfg)
         for t in times:
@@ -162,6 +166,7 @@ def simulated_frames(world, sensor: str, times):
             grid = np.zeros(inten.shape, np.int32)
             above = np.flatnonzero(inten.reshape(-1) >= cfg.intensity_threshold)
             grid.reshape(-1)[above] = cloud.message.fields["object_id"]
+            assert sweep.truth is not None  # the sweep's sample carries the truth (the cloud's is None)
             yield sweep.message, dict(sweep.truth, cell_object_id=grid)
     else:
         sim = LidarSimulator(world, cfg)

@@ -13,28 +13,40 @@ ulp below ``-pi + 2 k pi``); it then returns ``+pi``, these functions ``-pi``.
 from __future__ import annotations
 
 import math
+from typing import overload
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 __all__ = ["TWO_PI", "wrap_angle", "wrap_two_pi"]
 
 TWO_PI = 2.0 * math.pi
 
 
-def wrap_two_pi(angle):
+@overload
+def wrap_two_pi(angle: float) -> float: ...
+@overload
+def wrap_two_pi(angle: ArrayLike) -> NDArray[np.float64]: ...
+def wrap_two_pi(angle: ArrayLike) -> float | NDArray[np.float64]:
     """Radians wrapped to ``[0, 2 pi)``."""
     if isinstance(angle, float | int):
         wrapped = angle % TWO_PI
         # the modulo of a tiny negative number rounds to exactly 2 pi; the interval is half open
         return 0.0 if wrapped >= TWO_PI else wrapped
-    wrapped = np.mod(angle, TWO_PI)
-    return np.where(wrapped >= TWO_PI, 0.0, wrapped)[()]
+    wrapped_arr = np.mod(angle, TWO_PI)
+    out: NDArray[np.float64] = np.where(wrapped_arr >= TWO_PI, 0.0, wrapped_arr)[()]
+    return out
 
 
-def wrap_angle(angle):
+@overload
+def wrap_angle(angle: float) -> float: ...
+@overload
+def wrap_angle(angle: ArrayLike) -> NDArray[np.float64]: ...
+def wrap_angle(angle: ArrayLike) -> float | NDArray[np.float64]:
     """Radians wrapped to ``[-pi, pi)`` (``pi`` itself maps to ``-pi``)."""
     if isinstance(angle, float | int):
         wrapped = (angle + math.pi) % TWO_PI
         return (0.0 if wrapped >= TWO_PI else wrapped) - math.pi
-    wrapped = np.mod(np.asarray(angle) + np.pi, TWO_PI)
-    return np.where(wrapped >= TWO_PI, 0.0, wrapped) - np.pi
+    wrapped_arr = np.mod(np.asarray(angle) + np.pi, TWO_PI)
+    out: NDArray[np.float64] = np.where(wrapped_arr >= TWO_PI, 0.0, wrapped_arr) - np.pi
+    return out

@@ -17,26 +17,41 @@ the result for the next fix of the same sample.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import Protocol
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.spatial.transform import Rotation
 
 from seawatch.geometry.transforms import RigidTransform
 
 __all__ = ["AttitudeMerge", "mount_inverse", "orientation_covariance_valid", "vessel_rpy"]
 
 
-def mount_inverse(mount_rpy: Sequence[float]):
+class _ImuOrientation(Protocol):
+    """What :class:`AttitudeMerge` reads of a sample (an :class:`~seawatch.types.ImuSample`)."""
+
+    @property
+    def stamp_ns(self) -> int: ...
+    @property
+    def sensor(self) -> str: ...
+    @property
+    def orientation_xyzw(self) -> ArrayLike: ...
+    @property
+    def orientation_covariance(self) -> ArrayLike: ...
+
+
+def mount_inverse(mount_rpy: Sequence[float]) -> Rotation:
     """The inverse of a mount rotation ``(roll, pitch, yaw)`` (rad), a SciPy ``Rotation``."""
     return RigidTransform.from_euler_rpy(*mount_rpy).rotation.inv()
 
 
-def vessel_rpy(orientation_xyzw, inverse_mount=None) -> tuple[float, float, float]:
+def vessel_rpy(
+    orientation_xyzw: ArrayLike, inverse_mount: Rotation | None = None
+) -> tuple[float, float, float]:
     """Vessel ``(roll, pitch, yaw)`` (rad) of an IMU orientation quaternion ``(x, y, z, w)``
     (normalised here) with its mount removed (``inverse_mount`` from :func:`mount_inverse`;
     ``None``: the IMU frame is the vessel's)."""
-    from scipy.spatial.transform import Rotation
-
     q = np.asarray(orientation_xyzw, np.float64)
     rotation = Rotation.from_quat(q / float(np.linalg.norm(q)))
     if inverse_mount is not None:
@@ -45,7 +60,7 @@ def vessel_rpy(orientation_xyzw, inverse_mount=None) -> tuple[float, float, floa
     return float(roll), float(pitch), float(yaw)
 
 
-def orientation_covariance_valid(covariance) -> bool:
+def orientation_covariance_valid(covariance: ArrayLike) -> bool:
     """Whether a 3 x 3 orientation covariance is an estimate: ``[0, 0] >= 0`` (ROS: -1 = none),
     finite, symmetric and positive semi-definite (eigenvalues >= -1e-12)."""
     cov = np.asarray(covariance, np.float64)
@@ -63,15 +78,20 @@ class AttitudeMerge:
     :class:`~seawatch.types.ImuSample`).
     """
 
-    def __init__(self, mount_rpy: Callable[[str], Sequence[float] | None], window_ns: int = 1_000_000_000):
+    def __init__(
+        self, mount_rpy: Callable[[str], Sequence[float] | None], window_ns: int = 1_000_000_000
+    ) -> None:
         self.mount_rpy = mount_rpy
         self.window_ns = int(window_ns)
-        self._latest: Any = None
-        self._result: tuple[Any, tuple[float, float, float], np.ndarray | None] | None = None
-        self._inverse_mounts: dict[str, Any] = {}  # sensor -> inverse mount rotation (None: no mount)
+        self._latest: _ImuOrientation | None = None
+        self._result: (
+            tuple[_ImuOrientation, tuple[float, float, float], NDArray[np.float64] | None] | None
+        ) = None
+        # sensor -> inverse mount rotation (None: no mount)
+        self._inverse_mounts: dict[str, Rotation | None] = {}
         self._cov_ok: tuple[bytes, bool] | None = None  # last orientation covariance checked
 
-    def push(self, sample) -> None:
+    def push(self, sample: _ImuOrientation) -> None:
         """Keep the latest IMU sample; its attitude is worked out only when a fix needs it."""
         self._latest = sample
 
@@ -79,7 +99,9 @@ class AttitudeMerge:
         """Forget the mounts (the platform config changed)."""
         self._inverse_mounts.clear()
 
-    def at(self, stamp_ns: int) -> tuple[tuple[float, float, float] | None, np.ndarray | None]:
+    def at(
+        self, stamp_ns: int
+    ) -> tuple[tuple[float, float, float] | None, NDArray[np.float64] | None]:
         """``(roll, pitch, yaw)`` and the orientation covariance (``None`` when not valid) for a
         fix at ``stamp_ns``; ``(None, None)`` without a sample within ``window_ns``."""
         sample = self._latest

@@ -2,12 +2,20 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import Any, overload
+
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 __all__ = ["box_iou"]
 
 
-def box_iou(a, b):
+@overload
+def box_iou(a: Sequence[float], b: Sequence[float]) -> float: ...
+@overload
+def box_iou(a: ArrayLike, b: ArrayLike) -> Any: ...  # float or (n, m) array: the shapes decide
+def box_iou(a: ArrayLike, b: ArrayLike) -> float | NDArray[np.float64]:
     """Intersection over union of boxes, vectorised.
 
     Two single boxes (each a length-4 sequence) give a ``float``; otherwise ``a`` ``(n, 4)`` and

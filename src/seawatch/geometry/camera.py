@@ -28,9 +28,16 @@ from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from seawatch._validation import as_array
-from seawatch.geometry._checks import as_points, finite_array, finite_scalar, positive_scalar
+from seawatch.geometry._checks import (
+    FloatArray,
+    as_points,
+    finite_array,
+    finite_scalar,
+    positive_scalar,
+)
 
 __all__ = ["PinholeCamera"]
 
@@ -40,7 +47,9 @@ __all__ = ["PinholeCamera"]
 _RADIUS_CAP = 20.0
 
 
-def _distortion_terms(xy: np.ndarray, c: np.ndarray):
+def _distortion_terms(
+    xy: FloatArray, c: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
     """Distorted coordinates and the 2x2 Jacobian d(xd, yd)/d(x, y) of the OpenCV model."""
     k1, k2, p1, p2, k3, k4, k5, k6 = c
     x = xy[:, 0]
@@ -80,7 +89,7 @@ class PinholeCamera:
     fy: float
     cx: float
     cy: float
-    distortion: np.ndarray = field(default_factory=lambda: np.zeros(5))
+    distortion: NDArray[np.float64] = field(default_factory=lambda: np.zeros(5))
 
     def __post_init__(self) -> None:
         for name in ("width", "height"):
@@ -126,7 +135,7 @@ class PinholeCamera:
     # -- construction --------------------------------------------------------------------------
     @classmethod
     def from_fov(
-        cls, width: int, height: int, horizontal_fov: float, distortion=None
+        cls, width: int, height: int, horizontal_fov: float, distortion: ArrayLike | None = None
     ) -> PinholeCamera:
         """Square pixels, principal point at the image centre ``((W-1)/2, (H-1)/2)``.
 
@@ -147,17 +156,19 @@ class PinholeCamera:
             f,
             0.5 * (int(width) - 1),
             0.5 * (int(height) - 1),
-            np.zeros(5) if distortion is None else distortion,
+            np.zeros(5)
+            if distortion is None
+            else as_array("PinholeCamera.distortion", distortion, dtype=np.float64),
         )
 
     # -- properties ----------------------------------------------------------------------------
     @property
-    def K(self) -> np.ndarray:  # noqa: N802 - the universal name of the intrinsic matrix
+    def K(self) -> NDArray[np.float64]:  # noqa: N802 - the universal name of the intrinsic matrix
         """3x3 intrinsic matrix ``[[fx, 0, cx], [0, fy, cy], [0, 0, 1]]``."""
         return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
 
     @cached_property
-    def _coefficients(self) -> np.ndarray:
+    def _coefficients(self) -> NDArray[np.float64]:
         """Distortion padded to the 8 coefficients of the rational model."""
         c = np.zeros(8)
         c[: self.distortion.size] = self.distortion
@@ -192,7 +203,7 @@ class PinholeCamera:
         return float(r[max(int(np.argmax(bad)) - 1, 0)])
 
     # -- distortion ----------------------------------------------------------------------------
-    def distort_normalized(self, xy) -> np.ndarray:
+    def distort_normalized(self, xy: ArrayLike) -> NDArray[np.float64]:
         """Apply the OpenCV distortion to undistorted normalized coordinates ``(N, 2)``/``(2,)``.
 
         The raw model, as OpenCV evaluates it, also beyond :attr:`max_normalized_radius`.
@@ -202,7 +213,7 @@ class PinholeCamera:
         out = np.column_stack([xd, yd])
         return out[0] if single else out
 
-    def undistort_normalized(self, xy) -> np.ndarray:
+    def undistort_normalized(self, xy: ArrayLike) -> NDArray[np.float64]:
         """Invert :meth:`distort_normalized` by Newton's method with the analytic Jacobian.
 
         Converges to ~1e-16 in normalized coordinates (1e-13 px) in a few iterations inside
@@ -249,14 +260,14 @@ class PinholeCamera:
         return und[0] if single else und
 
     # -- pixels <-> normalized -----------------------------------------------------------------
-    def normalized_to_pixel(self, xy) -> np.ndarray:
+    def normalized_to_pixel(self, xy: ArrayLike) -> NDArray[np.float64]:
         """Undistorted normalized coordinates -> distorted pixels (no validity cut)."""
         pts, single = as_points("xy", xy, 2)
         d = self.distort_normalized(pts)
         out = np.column_stack([self.fx * d[:, 0] + self.cx, self.fy * d[:, 1] + self.cy])
         return out[0] if single else out
 
-    def pixel_to_normalized(self, pixels) -> np.ndarray:
+    def pixel_to_normalized(self, pixels: ArrayLike) -> NDArray[np.float64]:
         """Distorted pixels -> undistorted normalized coordinates (NaN rows where invalid)."""
         pix, single = as_points("pixels", pixels, 2)
         d = np.column_stack([(pix[:, 0] - self.cx) / self.fx, (pix[:, 1] - self.cy) / self.fy])
@@ -264,7 +275,7 @@ class PinholeCamera:
         return out[0] if single else out
 
     # -- 3D <-> pixels -------------------------------------------------------------------------
-    def project(self, points_optical) -> np.ndarray:
+    def project(self, points_optical: ArrayLike) -> NDArray[np.float64]:
         """Project points in the optical frame to distorted pixels ``(N, 2)`` (or ``(2,)``).
 
         Rows are NaN for points with ``z <= 0`` (at or behind the camera centre, no image) and
@@ -285,7 +296,7 @@ class PinholeCamera:
             out[inside] = self.normalized_to_pixel(xy[inside])
         return out[0] if single else out
 
-    def unproject(self, pixels, depth) -> np.ndarray:
+    def unproject(self, pixels: ArrayLike, depth: ArrayLike) -> NDArray[np.float64]:
         """Back-project pixels to optical-frame points with ``z = depth`` (metres, > 0).
 
         ``depth`` is a scalar or one value per pixel. NaN rows where the pixel has no valid
@@ -304,7 +315,7 @@ class PinholeCamera:
         out = np.column_stack([xy * z[:, None], z])
         return out[0] if single else out
 
-    def pixel_ray(self, pixels) -> np.ndarray:
+    def pixel_ray(self, pixels: ArrayLike) -> NDArray[np.float64]:
         """Unit viewing rays in the optical frame ``(N, 3)`` (or ``(3,)``) through the pixels."""
         pix, single = as_points("pixels", pixels, 2)
         xy = self.pixel_to_normalized(pix)
@@ -312,7 +323,7 @@ class PinholeCamera:
         rays /= np.linalg.norm(rays, axis=1, keepdims=True)
         return rays[0] if single else rays
 
-    def in_image(self, pixels) -> np.ndarray:
+    def in_image(self, pixels: ArrayLike) -> NDArray[np.bool_]:
         """Boolean mask of pixels inside the image area (``-0.5 <= u < W - 0.5``, same for v).
 
         Unlike the other methods this accepts NaN rows (as ``project`` returns for points

@@ -26,11 +26,19 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import lru_cache
+from typing import overload
 
 import numpy as np
+from numpy.typing import ArrayLike
 from pyproj import Geod, Transformer
 
-from seawatch.geometry._checks import finite_array, finite_scalar
+from seawatch.geometry._checks import (
+    FloatArray,
+    ScalarOrArray,
+    finite_array,
+    finite_scalar,
+    scalar_or_array,
+)
 from seawatch.geometry.angles import wrap_angle, wrap_two_pi
 
 __all__ = [
@@ -54,16 +62,16 @@ def _geodetic_to_ecef() -> Transformer:
     return Transformer.from_crs("EPSG:4979", "EPSG:4978", always_xy=True)
 
 
-def _latitude(name: str, value) -> np.ndarray:
+def _latitude(name: str, value: ArrayLike) -> FloatArray:
     lat = finite_array(name, value)
     if np.any(np.abs(lat) > 90.0):
         raise ValueError(f"{name}: latitude must be within [-90, 90] degrees")
     return lat
 
 
-def _out(*arrays: np.ndarray):
+def _out(array: ArrayLike) -> ScalarOrArray:
     # 0-d results become NumPy scalars so that scalar calls give scalars back.
-    return tuple(np.asarray(a)[()] for a in arrays)
+    return scalar_or_array(np.asarray(array))
 
 
 @dataclass(frozen=True)
@@ -82,8 +90,8 @@ class LocalTangentPlane:
     lat0_deg: float
     lon0_deg: float
     h0_m: float = 0.0
-    origin_ecef: np.ndarray = field(init=False, repr=False, compare=False)
-    enu_from_ecef: np.ndarray = field(init=False, repr=False, compare=False)
+    origin_ecef: FloatArray = field(init=False, repr=False, compare=False)
+    enu_from_ecef: FloatArray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         lat0 = finite_scalar("lat0_deg", self.lat0_deg)
@@ -104,7 +112,17 @@ class LocalTangentPlane:
         object.__setattr__(self, "origin_ecef", origin)
         object.__setattr__(self, "enu_from_ecef", rotation)
 
-    def geodetic_to_enu(self, lat_deg, lon_deg, h_m=0.0):
+    @overload
+    def geodetic_to_enu(
+        self, lat_deg: float, lon_deg: float, h_m: float = 0.0
+    ) -> tuple[np.float64, np.float64, np.float64]: ...
+    @overload
+    def geodetic_to_enu(
+        self, lat_deg: ArrayLike, lon_deg: ArrayLike, h_m: ArrayLike = 0.0
+    ) -> tuple[FloatArray, FloatArray, FloatArray]: ...
+    def geodetic_to_enu(
+        self, lat_deg: ArrayLike, lon_deg: ArrayLike, h_m: ArrayLike = 0.0
+    ) -> tuple[ScalarOrArray, ScalarOrArray, ScalarOrArray]:
         """Geodetic (degrees, metres) -> ``(east, north, up)`` in metres."""
         lat = _latitude("lat_deg", lat_deg)
         lon = finite_array("lon_deg", lon_deg)
@@ -114,9 +132,19 @@ class LocalTangentPlane:
         # Subtract the origin before rotating: differences of ~6e6 m numbers keep ~1e-9 m.
         d = np.stack([np.asarray(x), np.asarray(y), np.asarray(z)], axis=-1) - self.origin_ecef
         enu = d @ self.enu_from_ecef.T
-        return _out(enu[..., 0], enu[..., 1], enu[..., 2])
+        return _out(enu[..., 0]), _out(enu[..., 1]), _out(enu[..., 2])
 
-    def enu_to_geodetic(self, e_m, n_m, u_m=0.0):
+    @overload
+    def enu_to_geodetic(
+        self, e_m: float, n_m: float, u_m: float = 0.0
+    ) -> tuple[np.float64, np.float64, np.float64]: ...
+    @overload
+    def enu_to_geodetic(
+        self, e_m: ArrayLike, n_m: ArrayLike, u_m: ArrayLike = 0.0
+    ) -> tuple[FloatArray, FloatArray, FloatArray]: ...
+    def enu_to_geodetic(
+        self, e_m: ArrayLike, n_m: ArrayLike, u_m: ArrayLike = 0.0
+    ) -> tuple[ScalarOrArray, ScalarOrArray, ScalarOrArray]:
         """``(east, north, up)`` in metres -> ``(lat_deg, lon_deg, h_m)``."""
         e = finite_array("e_m", e_m)
         n = finite_array("n_m", n_m)
@@ -126,20 +154,50 @@ class LocalTangentPlane:
         lon, lat, h = _geodetic_to_ecef().transform(
             ecef[..., 0], ecef[..., 1], ecef[..., 2], direction="INVERSE"
         )
-        return _out(np.asarray(lat), np.asarray(lon), np.asarray(h))
+        return _out(lat), _out(lon), _out(h)
 
-    def geodetic_to_ned(self, lat_deg, lon_deg, h_m=0.0):
+    @overload
+    def geodetic_to_ned(
+        self, lat_deg: float, lon_deg: float, h_m: float = 0.0
+    ) -> tuple[np.float64, np.float64, np.float64]: ...
+    @overload
+    def geodetic_to_ned(
+        self, lat_deg: ArrayLike, lon_deg: ArrayLike, h_m: ArrayLike = 0.0
+    ) -> tuple[FloatArray, FloatArray, FloatArray]: ...
+    def geodetic_to_ned(
+        self, lat_deg: ArrayLike, lon_deg: ArrayLike, h_m: ArrayLike = 0.0
+    ) -> tuple[ScalarOrArray, ScalarOrArray, ScalarOrArray]:
         """Geodetic -> ``(north, east, down)`` in metres."""
         e, n, u = self.geodetic_to_enu(lat_deg, lon_deg, h_m)
         return n, e, -u
 
-    def ned_to_geodetic(self, n_m, e_m, d_m=0.0):
+    @overload
+    def ned_to_geodetic(
+        self, n_m: float, e_m: float, d_m: float = 0.0
+    ) -> tuple[np.float64, np.float64, np.float64]: ...
+    @overload
+    def ned_to_geodetic(
+        self, n_m: ArrayLike, e_m: ArrayLike, d_m: ArrayLike = 0.0
+    ) -> tuple[FloatArray, FloatArray, FloatArray]: ...
+    def ned_to_geodetic(
+        self, n_m: ArrayLike, e_m: ArrayLike, d_m: ArrayLike = 0.0
+    ) -> tuple[ScalarOrArray, ScalarOrArray, ScalarOrArray]:
         """``(north, east, down)`` in metres -> ``(lat_deg, lon_deg, h_m)``."""
         d = finite_array("d_m", d_m)
         return self.enu_to_geodetic(e_m, n_m, -d)
 
 
-def range_bearing(lat1_deg, lon1_deg, lat2_deg, lon2_deg):
+@overload
+def range_bearing(
+    lat1_deg: float, lon1_deg: float, lat2_deg: float, lon2_deg: float
+) -> tuple[np.float64, np.float64]: ...
+@overload
+def range_bearing(
+    lat1_deg: ArrayLike, lon1_deg: ArrayLike, lat2_deg: ArrayLike, lon2_deg: ArrayLike
+) -> tuple[FloatArray, FloatArray]: ...
+def range_bearing(
+    lat1_deg: ArrayLike, lon1_deg: ArrayLike, lat2_deg: ArrayLike, lon2_deg: ArrayLike
+) -> tuple[ScalarOrArray, ScalarOrArray]:
     """Geodesic distance (m) and initial bearing (rad, clockwise from true north, [0, 2 pi)).
 
     From point 1 to point 2 on WGS 84 (``Geod.inv``). For coincident points the bearing is 0.
@@ -153,10 +211,20 @@ def range_bearing(lat1_deg, lon1_deg, lat2_deg, lon2_deg):
     bearing = wrap_two_pi(np.radians(np.asarray(azimuth_deg, dtype=np.float64)))
     distance = np.asarray(distance, dtype=np.float64)
     bearing = np.where(distance == 0.0, 0.0, bearing)
-    return _out(distance, bearing)
+    return _out(distance), _out(bearing)
 
 
-def destination(lat_deg, lon_deg, bearing_rad, distance_m):
+@overload
+def destination(
+    lat_deg: float, lon_deg: float, bearing_rad: float, distance_m: float
+) -> tuple[np.float64, np.float64]: ...
+@overload
+def destination(
+    lat_deg: ArrayLike, lon_deg: ArrayLike, bearing_rad: ArrayLike, distance_m: ArrayLike
+) -> tuple[FloatArray, FloatArray]: ...
+def destination(
+    lat_deg: ArrayLike, lon_deg: ArrayLike, bearing_rad: ArrayLike, distance_m: ArrayLike
+) -> tuple[ScalarOrArray, ScalarOrArray]:
     """Point reached by going ``distance_m`` along the geodesic with initial ``bearing_rad``.
 
     Bearing clockwise from true north (radians). Returns ``(lat_deg, lon_deg)``, longitude in
@@ -168,10 +236,20 @@ def destination(lat_deg, lon_deg, bearing_rad, distance_m):
     distance = finite_array("distance_m", distance_m)
     lat, lon, bearing, distance = np.broadcast_arrays(lat, lon, bearing, distance)
     lon2, lat2, _ = _GEOD.fwd(lon, lat, np.degrees(bearing), distance)
-    return _out(np.asarray(lat2, dtype=np.float64), np.asarray(lon2, dtype=np.float64))
+    return _out(np.asarray(lat2, dtype=np.float64)), _out(np.asarray(lon2, dtype=np.float64))
 
 
-def offset_111km(lat_deg, lon_deg, distance_m, bearing_rad):
+@overload
+def offset_111km(
+    lat_deg: float, lon_deg: float, distance_m: float, bearing_rad: float
+) -> tuple[np.float64, np.float64]: ...
+@overload
+def offset_111km(
+    lat_deg: ArrayLike, lon_deg: ArrayLike, distance_m: ArrayLike, bearing_rad: ArrayLike
+) -> tuple[FloatArray, FloatArray]: ...
+def offset_111km(
+    lat_deg: ArrayLike, lon_deg: ArrayLike, distance_m: ArrayLike, bearing_rad: ArrayLike
+) -> tuple[ScalarOrArray, ScalarOrArray]:
     """Eqs. (33)-(34) of the WAM-V paper: "111 km per degree" offset. For comparison ONLY.
 
     ``lon_A = lon_U + L sin(theta) / (111 cos(lat_U))``, ``lat_A = lat_U + L cos(theta) / 111``
@@ -186,10 +264,18 @@ def offset_111km(lat_deg, lon_deg, distance_m, bearing_rad):
     bearing = finite_array("bearing_rad", bearing_rad)
     lat_a = lat + distance_km * np.cos(bearing) / 111.0
     lon_a = lon + distance_km * np.sin(bearing) / (111.0 * np.cos(np.radians(lat)))
-    return _out(lat_a, lon_a)
+    return _out(lat_a), _out(lon_a)
 
 
-def offset_111km_error_m(lat_deg, distance_m, bearing_rad):
+@overload
+def offset_111km_error_m(lat_deg: float, distance_m: float, bearing_rad: float) -> np.float64: ...
+@overload
+def offset_111km_error_m(
+    lat_deg: ArrayLike, distance_m: ArrayLike, bearing_rad: ArrayLike
+) -> FloatArray: ...
+def offset_111km_error_m(
+    lat_deg: ArrayLike, distance_m: ArrayLike, bearing_rad: ArrayLike
+) -> ScalarOrArray:
     """Distance (m) between :func:`offset_111km` and the exact geodesic :func:`destination`."""
     lat = _latitude("lat_deg", lat_deg)
     distance = finite_array("distance_m", distance_m)
@@ -202,17 +288,25 @@ def offset_111km_error_m(lat_deg, distance_m, bearing_rad):
     return error
 
 
-def bearing_ned_to_enu_yaw(bearing_rad):
+@overload
+def bearing_ned_to_enu_yaw(bearing_rad: float) -> np.float64: ...
+@overload
+def bearing_ned_to_enu_yaw(bearing_rad: ArrayLike) -> FloatArray: ...
+def bearing_ned_to_enu_yaw(bearing_rad: ArrayLike) -> ScalarOrArray:
     """Compass bearing (clockwise from true north) -> ENU yaw (counter-clockwise from east).
 
     ``yaw = pi/2 - bearing``, wrapped to [-pi, pi). North (0) -> pi/2, east (pi/2) -> 0.
     """
     bearing = finite_array("bearing_rad", bearing_rad)
     yaw = wrap_angle(0.5 * np.pi - bearing)
-    return np.asarray(yaw)[()]
+    return scalar_or_array(np.asarray(yaw))
 
 
-def yaw_enu_to_bearing(yaw_rad):
+@overload
+def yaw_enu_to_bearing(yaw_rad: float) -> np.float64: ...
+@overload
+def yaw_enu_to_bearing(yaw_rad: ArrayLike) -> FloatArray: ...
+def yaw_enu_to_bearing(yaw_rad: ArrayLike) -> ScalarOrArray:
     """ENU yaw (counter-clockwise from east) -> compass bearing clockwise from north, [0, 2 pi)."""
     yaw = finite_array("yaw_rad", yaw_rad)
-    return np.asarray(wrap_two_pi(0.5 * np.pi - yaw))[()]
+    return scalar_or_array(np.asarray(wrap_two_pi(0.5 * np.pi - yaw)))

@@ -33,12 +33,23 @@ Units: metres, radians, pixels (OpenCV convention, integer = pixel centre, v dow
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any, overload
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
 
-from seawatch.geometry._checks import as_points, finite_array, finite_scalar, positive_scalar
+from seawatch.geometry._checks import (
+    FloatArray,
+    ScalarOrArray,
+    as_points,
+    finite_array,
+    finite_scalar,
+    positive_scalar,
+    scalar_or_array,
+)
 from seawatch.geometry.camera import PinholeCamera
 from seawatch.geometry.transforms import OPTICAL_FROM_BODY_ROTATION, RigidTransform
 
@@ -81,14 +92,24 @@ def effective_earth_radius(
     return positive_scalar("earth_radius_m", earth_radius_m) / (1.0 - k)
 
 
-def _heights(height_m) -> np.ndarray:
+def _heights(height_m: ArrayLike) -> FloatArray:
     h = finite_array("height_m", height_m)
     if np.any(h <= 0.0):
         raise ValueError("height_m: camera height above the sea must be > 0")
     return h
 
 
-def horizon_dip(height_m, refraction_coefficient=0.0, earth_radius_m=EARTH_RADIUS_M):
+@overload
+def horizon_dip(
+    height_m: float, refraction_coefficient: float = 0.0, earth_radius_m: float = EARTH_RADIUS_M
+) -> np.float64: ...
+@overload
+def horizon_dip(
+    height_m: ArrayLike, refraction_coefficient: float = 0.0, earth_radius_m: float = EARTH_RADIUS_M
+) -> FloatArray: ...
+def horizon_dip(
+    height_m: ArrayLike, refraction_coefficient: float = 0.0, earth_radius_m: float = EARTH_RADIUS_M
+) -> ScalarOrArray:
     """Dip (radians, > 0) of the sea horizon below the local horizontal, camera at ``height_m``.
 
     ``acos(R_eff / (R_eff + h))``, evaluated as ``atan2(sqrt(2 R_eff h + h^2), R_eff)``: the
@@ -96,10 +117,20 @@ def horizon_dip(height_m, refraction_coefficient=0.0, earth_radius_m=EARTH_RADIU
     """
     h = _heights(height_m)
     r = effective_earth_radius(refraction_coefficient, earth_radius_m)
-    return np.arctan2(np.sqrt(2.0 * r * h + h * h), r)[()]
+    return scalar_or_array(np.arctan2(np.sqrt(2.0 * r * h + h * h), r))
 
 
-def horizon_distance(height_m, refraction_coefficient=0.0, earth_radius_m=EARTH_RADIUS_M):
+@overload
+def horizon_distance(
+    height_m: float, refraction_coefficient: float = 0.0, earth_radius_m: float = EARTH_RADIUS_M
+) -> np.float64: ...
+@overload
+def horizon_distance(
+    height_m: ArrayLike, refraction_coefficient: float = 0.0, earth_radius_m: float = EARTH_RADIUS_M
+) -> FloatArray: ...
+def horizon_distance(
+    height_m: ArrayLike, refraction_coefficient: float = 0.0, earth_radius_m: float = EARTH_RADIUS_M
+) -> ScalarOrArray:
     """Straight-line distance (m) from the camera to the horizon: ``sqrt(2 R_eff h + h^2)``.
 
     The length of the tangent ray over the effective sphere (5.0 km at 2 m, 16 km at 20 m with
@@ -108,7 +139,7 @@ def horizon_distance(height_m, refraction_coefficient=0.0, earth_radius_m=EARTH_
     """
     h = _heights(height_m)
     r = effective_earth_radius(refraction_coefficient, earth_radius_m)
-    return np.sqrt(2.0 * r * h + h * h)[()]
+    return scalar_or_array(np.sqrt(2.0 * r * h + h * h))
 
 
 # ------------------------------------------------------------------------------------------------
@@ -140,10 +171,10 @@ def camera_world_from_optical(
     return attitude * mount_rotation * OPTICAL_FROM_BODY_ROTATION.inv()
 
 
-def _check_world_from_optical(rotation) -> np.ndarray:
+def _check_world_from_optical(rotation: object) -> FloatArray:
     if not isinstance(rotation, Rotation) or not rotation.single:
         raise ValueError("world_from_optical: expected a single scipy Rotation")
-    m = rotation.as_matrix()
+    m: FloatArray = rotation.as_matrix()
     if not np.all(np.isfinite(m)):
         raise ValueError("world_from_optical: rotation contains NaN or infinite values")
     return m
@@ -152,7 +183,7 @@ def _check_world_from_optical(rotation) -> np.ndarray:
 # ------------------------------------------------------------------------------------------------
 # the horizon in the image
 # ------------------------------------------------------------------------------------------------
-def _horizon_y(x: np.ndarray, m: np.ndarray, sin_dip: float) -> np.ndarray:
+def _horizon_y(x: FloatArray, m: FloatArray, sin_dip: float) -> FloatArray:
     """Undistorted normalized y of the horizon at normalized column(s) x (NaN where none).
 
     The ray ``m @ [x, y, 1]`` (always in front of the camera) must have elevation -dip:
@@ -187,7 +218,7 @@ def _horizon_y(x: np.ndarray, m: np.ndarray, sin_dip: float) -> np.ndarray:
     return np.where(disc >= 0.0, y, np.nan)
 
 
-def _default_columns(width: int) -> np.ndarray:
+def _default_columns(width: int) -> FloatArray:
     # Evenly spaced (<= 8 px apart) and symmetric about the image centre, so a fit to a level
     # horizon comes out exactly level.
     return np.linspace(0.0, width - 1.0, int(np.ceil((width - 1) / 8.0)) + 1)
@@ -197,12 +228,12 @@ def horizon_image_points(
     camera: PinholeCamera,
     world_from_optical: Rotation,
     height_m: float,
-    u=None,
+    u: ArrayLike | None = None,
     refraction_coefficient: float = 0.0,
     *,
     earth_radius_m: float = EARTH_RADIUS_M,
     only_in_view: bool = True,
-) -> np.ndarray:
+) -> FloatArray:
     """Exact horizon pixels ``(N, 2)`` = ``[u, v]`` in the distorted image, one per column ``u``.
 
     Parameters
@@ -251,7 +282,9 @@ def horizon_image_points(
     return points
 
 
-def _distorted_horizon_v(camera, m, sin_dip, columns, r_max) -> np.ndarray:
+def _distorted_horizon_v(
+    camera: PinholeCamera, m: FloatArray, sin_dip: float, columns: FloatArray, r_max: float
+) -> FloatArray:
     # Undistorted x range worth searching: the image border's undistorted extent, widened by
     # half its width on each side (for horizon points above/below the frame, where barrel
     # distortion pulls columns inwards), and never beyond the model's valid radius.
@@ -271,7 +304,7 @@ def _distorted_horizon_v(camera, m, sin_dip, columns, r_max) -> np.ndarray:
     hi = min(border.max() + 0.5 * span, r_max)
     xs = np.linspace(lo, hi, 2 * w + 1)
 
-    def distorted_at(x):
+    def distorted_at(x: FloatArray) -> tuple[FloatArray, FloatArray]:
         y = _horizon_y(x, m, sin_dip)
         with np.errstate(invalid="ignore"):
             y = np.where(np.hypot(x, y) <= r_max, y, np.nan)
@@ -305,7 +338,14 @@ def _distorted_horizon_v(camera, m, sin_dip, columns, r_max) -> np.ndarray:
     return np.where(found, v, np.nan)
 
 
-def _illinois(fun, lo, hi, f_lo, f_hi, max_iterations: int = 60) -> np.ndarray:
+def _illinois(
+    fun: Callable[[FloatArray], FloatArray],
+    lo: ArrayLike,
+    hi: ArrayLike,
+    f_lo: ArrayLike,
+    f_hi: ArrayLike,
+    max_iterations: int = 60,
+) -> FloatArray:
     """Vectorised bracketed root refinement: regula falsi with the Illinois modification.
 
     Superlinear (about 6 evaluations to double precision on a smooth bracket) where plain
@@ -365,7 +405,7 @@ class HorizonLine:
         object.__setattr__(self, "rho", finite_scalar("HorizonLine.rho", self.rho))
 
     @classmethod
-    def from_points(cls, u, v) -> HorizonLine:
+    def from_points(cls, u: ArrayLike, v: ArrayLike) -> HorizonLine:
         """Total-least-squares line through pixels ``u``, ``v`` (1-D, same length, >= 2 points).
 
         Orthogonal (not vertical) distances are minimised, so the fit does not depend on how
@@ -391,22 +431,30 @@ class HorizonLine:
         rho = float(-centre[0] * np.sin(theta) + centre[1] * np.cos(theta))
         return cls(theta, rho)
 
-    def v_at(self, u):
+    @overload
+    def v_at(self, u: float) -> np.float64: ...
+    @overload
+    def v_at(self, u: ArrayLike) -> FloatArray: ...
+    def v_at(self, u: ArrayLike) -> ScalarOrArray:
         """Image row of the line at column(s) ``u``."""
         uu = finite_array("u", u)
-        return (uu * np.tan(self.theta) + self.rho / np.cos(self.theta))[()]
+        return scalar_or_array(uu * np.tan(self.theta) + self.rho / np.cos(self.theta))
 
-    def endpoints(self, width: int) -> np.ndarray:
+    def endpoints(self, width: int) -> FloatArray:
         """``[[0, v_at(0)], [width - 1, v_at(width - 1)]]``: end pixels to draw the line."""
         w = positive_scalar("width", width)
         u = np.array([0.0, w - 1.0])
         return np.column_stack([u, self.v_at(u)])
 
-    def signed_distance(self, u, v):
+    @overload
+    def signed_distance(self, u: float, v: float) -> np.float64: ...
+    @overload
+    def signed_distance(self, u: ArrayLike, v: ArrayLike) -> FloatArray: ...
+    def signed_distance(self, u: ArrayLike, v: ArrayLike) -> ScalarOrArray:
         """Perpendicular distance (px) from the line; positive below it (water side)."""
         uu = finite_array("u", u)
         vv = finite_array("v", v)
-        return (-uu * np.sin(self.theta) + vv * np.cos(self.theta) - self.rho)[()]
+        return scalar_or_array(-uu * np.sin(self.theta) + vv * np.cos(self.theta) - self.rho)
 
     def as_abc(self) -> tuple[float, float, float]:
         """``(a, b, c)``: ``a u + b v + c = 0``, ``a^2 + b^2 = 1``, ``b > 0`` (normal down)."""
@@ -454,8 +502,8 @@ def horizon_line(
 # ranging
 # ------------------------------------------------------------------------------------------------
 def pixel_to_water(
-    camera: PinholeCamera, pixels, world_from_optical: Rotation, height_m: float
-) -> np.ndarray:
+    camera: PinholeCamera, pixels: ArrayLike, world_from_optical: Rotation, height_m: float
+) -> FloatArray:
     """Intersect pixel rays with a flat sea: points ``(N, 3)`` (or ``(3,)``) in metres.
 
     Frame: the local-level frame of ``world_from_optical`` (z up) with its origin on the water
@@ -479,9 +527,17 @@ def pixel_to_water(
     return points[0] if single else points
 
 
+@overload
 def range_bearing_on_water(
-    camera: PinholeCamera, pixels, world_from_optical: Rotation, height_m: float
-):
+    camera: PinholeCamera, pixels: Sequence[float], world_from_optical: Rotation, height_m: float
+) -> tuple[np.float64, np.float64]: ...
+@overload
+def range_bearing_on_water(
+    camera: PinholeCamera, pixels: ArrayLike, world_from_optical: Rotation, height_m: float
+) -> tuple[Any, Any]: ...  # NumPy scalars for one pixel (2,), arrays for (N, 2): the shape decides
+def range_bearing_on_water(
+    camera: PinholeCamera, pixels: ArrayLike, world_from_optical: Rotation, height_m: float
+) -> tuple[ScalarOrArray, ScalarOrArray]:
     """Horizontal range (m) and bearing (rad) of flat-sea points seen at ``pixels``.
 
     Range from the point below the camera; bearing counter-clockwise from the local-level
@@ -496,15 +552,35 @@ def range_bearing_on_water(
     return rng, bearing
 
 
+@overload
 def range_from_horizon_offset(
-    pixels_below_horizon,
+    pixels_below_horizon: float,
     fy: float,
     height_m: float,
     refraction_coefficient: float = 0.0,
     curved_earth: bool = True,
     *,
     earth_radius_m: float = EARTH_RADIUS_M,
-):
+) -> np.float64: ...
+@overload
+def range_from_horizon_offset(
+    pixels_below_horizon: ArrayLike,
+    fy: float,
+    height_m: float,
+    refraction_coefficient: float = 0.0,
+    curved_earth: bool = True,
+    *,
+    earth_radius_m: float = EARTH_RADIUS_M,
+) -> FloatArray: ...
+def range_from_horizon_offset(
+    pixels_below_horizon: ArrayLike,
+    fy: float,
+    height_m: float,
+    refraction_coefficient: float = 0.0,
+    curved_earth: bool = True,
+    *,
+    earth_radius_m: float = EARTH_RADIUS_M,
+) -> ScalarOrArray:
     """Range (m) to a sea-surface point ``d`` pixels below the horizon (monocular triangulation).
 
     The point is ``atan(d / fy)`` below the true horizon (measured along the image normal of the
@@ -528,7 +604,7 @@ def range_from_horizon_offset(
     alpha = dip + np.arctan(d / f)
     with np.errstate(invalid="ignore", divide="ignore"):
         if not curved_earth:
-            return np.where((d >= 0.0) & (alpha > 0.0), h / np.tan(alpha), np.nan)[()]
+            return scalar_or_array(np.where((d >= 0.0) & (alpha > 0.0), h / np.tan(alpha), np.nan))
         # Camera at C = (0, R + h), ray (cos a, -sin a): |C + t ray|^2 = R^2 gives
         # t^2 - 2 b t + c = 0 with b = (R + h) sin a, c = 2 R h + h^2; the near root in the
         # cancellation-free form c / (b + sqrt(b^2 - c)). At d = 0 the discriminant is 0 up to
@@ -538,19 +614,41 @@ def range_from_horizon_offset(
         disc = np.where(d >= 0.0, np.maximum(b * b - c, 0.0), np.nan)
         t = c / (b + np.sqrt(disc))
         gamma = np.arctan2(t * np.cos(alpha), r + h - t * np.sin(alpha))
-        return (r * gamma)[()]
+        return scalar_or_array(r * gamma)
 
 
+@overload
 def range_sigma_from_pixel_sigma(
-    range_m,
+    range_m: float,
     height_m: float,
     fy: float,
-    sigma_px,
+    sigma_px: float,
     refraction_coefficient: float = 0.0,
     curved_earth: bool = True,
     *,
     earth_radius_m: float = EARTH_RADIUS_M,
-):
+) -> np.float64: ...
+@overload
+def range_sigma_from_pixel_sigma(
+    range_m: ArrayLike,
+    height_m: float,
+    fy: float,
+    sigma_px: ArrayLike,
+    refraction_coefficient: float = 0.0,
+    curved_earth: bool = True,
+    *,
+    earth_radius_m: float = EARTH_RADIUS_M,
+) -> FloatArray: ...
+def range_sigma_from_pixel_sigma(
+    range_m: ArrayLike,
+    height_m: float,
+    fy: float,
+    sigma_px: ArrayLike,
+    refraction_coefficient: float = 0.0,
+    curved_earth: bool = True,
+    *,
+    earth_radius_m: float = EARTH_RADIUS_M,
+) -> ScalarOrArray:
     """1-sigma range error (m) of :func:`range_from_horizon_offset` for a ``sigma_px`` pixel error.
 
     First-order propagation ``sigma_r = sigma_px / |d(d)/d(r)|`` with ``d = fy tan(alpha - dip)``:
@@ -585,4 +683,4 @@ def range_sigma_from_pixel_sigma(
             alpha = np.arctan2(h, rr)
             dalpha_dr = -h / (rr * rr + h * h)
         dpix_dalpha = f / np.cos(alpha - dip) ** 2
-        return (sigma / np.abs(dpix_dalpha * dalpha_dr))[()]
+        return scalar_or_array(sigma / np.abs(dpix_dalpha * dalpha_dr))

@@ -25,6 +25,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
 from seawatch._validation import as_array
@@ -37,7 +38,7 @@ __all__ = [
 ]
 
 
-def _check_rotation(name: str, rotation) -> Rotation:
+def _check_rotation(name: str, rotation: object) -> Rotation:
     if not isinstance(rotation, Rotation):
         raise ValueError(f"{name}: expected a scipy Rotation, got {type(rotation).__name__}")
     if not rotation.single:
@@ -58,7 +59,7 @@ class RigidTransform:
     """
 
     rotation: Rotation
-    translation: np.ndarray
+    translation: NDArray[np.float64]
 
     def __post_init__(self) -> None:
         _check_rotation("RigidTransform.rotation", self.rotation)
@@ -72,7 +73,7 @@ class RigidTransform:
         return cls(Rotation.identity(), np.zeros(3))
 
     @classmethod
-    def from_matrix(cls, matrix) -> RigidTransform:
+    def from_matrix(cls, matrix: ArrayLike) -> RigidTransform:
         """From a 4x4 homogeneous matrix ``[[R, t], [0, 0, 0, 1]]``.
 
         ``R`` must be a proper rotation (orthonormal, det +1, to 1e-6): SciPy would silently
@@ -88,24 +89,28 @@ class RigidTransform:
 
     @classmethod
     def from_euler_rpy(
-        cls, roll: float, pitch: float, yaw: float, translation=(0.0, 0.0, 0.0)
+        cls, roll: float, pitch: float, yaw: float, translation: ArrayLike = (0.0, 0.0, 0.0)
     ) -> RigidTransform:
         """From REP 103 roll, pitch, yaw (radians): ``R = Rz(yaw) Ry(pitch) Rx(roll)``."""
         angles = [finite_scalar(n, v) for n, v in (("yaw", yaw), ("pitch", pitch), ("roll", roll))]
+        t = as_array("RigidTransform.translation", translation, (3,), np.float64)
         # Upper-case axes = intrinsic rotations in SciPy; intrinsic ZYX equals R = Rz Ry Rx.
-        return cls(Rotation.from_euler("ZYX", angles), translation)
+        return cls(Rotation.from_euler("ZYX", angles), t)
 
     @classmethod
-    def from_quaternion_xyzw(cls, quaternion, translation=(0.0, 0.0, 0.0)) -> RigidTransform:
+    def from_quaternion_xyzw(
+        cls, quaternion: ArrayLike, translation: ArrayLike = (0.0, 0.0, 0.0)
+    ) -> RigidTransform:
         """From a ROS-order quaternion ``(x, y, z, w)`` (normalised here) and a translation."""
         q = as_array("quaternion", quaternion, (4,), np.float64)
         norm = float(np.linalg.norm(q))
         if norm < 1e-12:
             raise ValueError("quaternion: has zero norm")
-        return cls(Rotation.from_quat(q / norm), translation)
+        t = as_array("RigidTransform.translation", translation, (3,), np.float64)
+        return cls(Rotation.from_quat(q / norm), t)
 
     # -- views ---------------------------------------------------------------------------------
-    def as_matrix(self) -> np.ndarray:
+    def as_matrix(self) -> NDArray[np.float64]:
         """4x4 homogeneous matrix."""
         m = np.eye(4)
         m[:3, :3] = self.rotation.as_matrix()
@@ -121,18 +126,20 @@ class RigidTransform:
         yaw, pitch, roll = self.rotation.as_euler("ZYX")
         return float(roll), float(pitch), float(yaw)
 
-    def quaternion_xyzw(self) -> np.ndarray:
+    def quaternion_xyzw(self) -> NDArray[np.float64]:
         """ROS-order quaternion ``(x, y, z, w)``, with ``w >= 0`` (a unique representative)."""
-        q = self.rotation.as_quat()
+        q: NDArray[np.float64] = self.rotation.as_quat()
         return -q if q[3] < 0 else q
 
     # -- algebra -------------------------------------------------------------------------------
-    def apply(self, points) -> np.ndarray:
+    def apply(self, points: ArrayLike) -> NDArray[np.float64]:
         """Map ``(3,)`` or ``(N, 3)`` points from frame b into frame a (same shape out)."""
         pts, single = as_points("points", points, 3)
         # SciPy cannot apply a rotation to a read-only buffer (e.g. another transform's
         # translation), hence the copy in that case.
-        out = self.rotation.apply(pts if pts.flags.writeable else pts.copy()) + self.translation
+        out: NDArray[np.float64] = (
+            self.rotation.apply(pts if pts.flags.writeable else pts.copy()) + self.translation
+        )
         return out[0] if single else out
 
     def inverse(self) -> RigidTransform:

@@ -60,7 +60,7 @@ from __future__ import annotations
 
 import functools
 import struct
-from typing import Any
+from typing import Any, Literal
 
 import cv2
 import numpy as np
@@ -69,7 +69,15 @@ from rosbags.typesys.store import Typestore
 
 from seawatch.config import CameraConfig
 from seawatch.geometry.transforms import RigidTransform
-from seawatch.types import AisSentence, CameraFrame, ImuSample, NavState, PointCloud, RadarSweep
+from seawatch.types import (
+    AisSentence,
+    CameraFrame,
+    ImageEncoding,
+    ImuSample,
+    NavState,
+    PointCloud,
+    RadarSweep,
+)
 
 __all__ = [
     "RADAR_SWEEP_TYPE",
@@ -266,7 +274,7 @@ def camera_frame_to_ros(frame: CameraFrame, jpeg_quality: int = 90):
     )
 
 
-def image_from_ros(msg, typename: str) -> tuple[np.ndarray, str]:
+def image_from_ros(msg, typename: str) -> tuple[np.ndarray, ImageEncoding]:
     """Decode a ``CompressedImage`` or raw ``Image`` into ``(image, encoding)`` with RGB order.
 
     Raises ``ValueError`` for data that does not decode (a corrupt JPEG) or an unsupported
@@ -303,7 +311,7 @@ def image_from_ros(msg, typename: str) -> tuple[np.ndarray, str]:
     return np.ascontiguousarray(image), "rgb8"
 
 
-def _from_cv(image: np.ndarray) -> tuple[np.ndarray, str]:
+def _from_cv(image: np.ndarray) -> tuple[np.ndarray, ImageEncoding]:
     if image.ndim == 2:
         if image.dtype == np.uint8:
             return image, "mono8"
@@ -424,7 +432,7 @@ def pointcloud_arrays_from_ros(msg) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     ``count > 1`` (split into ``name_0``, ``name_1``...). Raises ``ValueError`` when x, y or z
     is missing or the data is shorter than the declared size.
     """
-    order = ">" if msg.is_bigendian else "<"
+    order: Literal[">", "<"] = ">" if msg.is_bigendian else "<"
     names, formats, offsets = [], [], []
     for f in msg.fields:
         if f.datatype not in _POINTFIELD_DTYPES or not f.name or f.name in names:

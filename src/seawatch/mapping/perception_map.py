@@ -235,7 +235,7 @@ class PerceptionMap:
         informative = {k: v for k, v in entry.labels.items() if k != "obstacle"}
         specific = {k: v for k, v in informative.items() if "_" in k}
         informative = specific or informative
-        entry.label = max(informative, key=informative.get) if informative else "obstacle"
+        entry.label = max(informative, key=informative.__getitem__) if informative else "obstacle"
         entry.safety_class = safety_class(entry.label)
         entry.safety_radius_m = self.safety_radius(entry.label)
         return entry.safety_radius_m != old_radius or entry.hits <= 2

@@ -42,12 +42,12 @@ import numpy as np
 from seawatch.config import SeawatchConfig, with_overrides
 from seawatch.eval.online import SCORING_RANGE_M
 from seawatch.geometry.geodesy import LocalTangentPlane
-from seawatch.geometry.transforms import RigidTransform
 from seawatch.pipeline.chains import (
     ChainContext,
     ChainOutput,
     PoseState,
     build_chains,
+    mount_transform,
     pose_from_nav,
 )
 from seawatch.pipeline.events import NavEvent, RunContext, Sink, TickEvent, TruthEvent
@@ -203,8 +203,7 @@ class Run:
         self.types = {s.name: s.type for s in config.sensors}
         self.plane = LocalTangentPlane(config.origin.latitude_deg, config.origin.longitude_deg,
                                        config.origin.altitude_m)
-        self.mounts = {s.name: RigidTransform.from_euler_rpy(*s.mount.rpy, translation=s.mount.translation)
-                       for s in config.sensors}
+        self.mounts = {s.name: mount_transform(s) for s in config.sensors}
         self.land = [np.asarray(a.polygon, float) for a in self.scenario.land] if self.scenario else []
         self.timer = StageTimer()
         self.errors: dict[str, dict] = {}

@@ -86,13 +86,18 @@ class _CostSource:
     def __init__(self, cost: np.ndarray | None = None, grid: OccupancyGrid | None = None,
                  clearance_cost_m: float = 6.0, clearance_weight: float = 4.0) -> None:
         self.cost, self.grid = cost, grid
-        self.shape = cost.shape if cost is not None else grid.shape
+        self.shape = cost.shape if cost is not None else self._grid().shape
         self.kw = dict(clearance_cost_m=clearance_cost_m, clearance_weight=clearance_weight)
+
+    def _grid(self) -> OccupancyGrid:
+        # without a cost array the costs come from the grid: plan_on_cost passes one of the two
+        assert self.grid is not None
+        return self.grid
 
     def window(self, r0: int, r1: int, c0: int, c1: int) -> np.ndarray:
         if self.cost is not None:
             return np.array(self.cost[r0:r1, c0:c1], float)
-        return self.grid.cost_window(r0, r1, c0, c1, **self.kw)
+        return self._grid().cost_window(r0, r1, c0, c1, **self.kw)
 
     def full(self) -> np.ndarray:
         return self.window(0, self.shape[0], 0, self.shape[1])
@@ -102,17 +107,18 @@ class _CostSource:
             return _pool(self.cost, f, np.inf)
         # coarse cost from the pooled blocked mask and a coarse distance transform (conservative:
         # a coarse cell is blocked if any of its cells is, distances are to whole coarse cells)
-        blocked = _pool(self.grid.blocked, f, True)
+        grid = self._grid()
+        blocked = _pool(grid.blocked, f, True)
         cost = np.ones(blocked.shape)
         cl, w = self.kw["clearance_cost_m"], self.kw["clearance_weight"]
         if w > 0 and cl > 0 and blocked.any():
-            d = ndimage.distance_transform_edt(~blocked) * (f * self.grid.cell_size_m) - 0.5 * f * self.grid.cell_size_m
+            d = ndimage.distance_transform_edt(~blocked) * (f * grid.cell_size_m) - 0.5 * f * grid.cell_size_m
             cost += w * np.clip(1.0 - d / cl, 0.0, 1.0)
         cost[blocked] = np.inf
         return cost
 
     def blocked(self) -> np.ndarray:
-        return ~np.isfinite(self.cost) if self.cost is not None else self.grid.blocked
+        return ~np.isfinite(self.cost) if self.cost is not None else self._grid().blocked
 
 
 def auto_coarse_factor(shape) -> int:
@@ -164,7 +170,8 @@ def _refine(src: _CostSource, coarse_path: np.ndarray, start, goal, f: int, k: i
     m = len(coarse_path)
     cuts = list(range(0, m - 1, max(1, seg))) + [m - 1] if m > 1 else [0, 0]
     cur = tuple(start)
-    pieces, total = [], 0.0
+    pieces: list[np.ndarray] = []
+    total = 0.0
     for a, b in zip(cuts[:-1], cuts[1:], strict=True):
         piece = coarse_path[a:b + 1]
         if b == m - 1:
@@ -296,7 +303,7 @@ def astar_python(cost: np.ndarray, start: tuple[int, int], goal: tuple[int, int]
         return (dr + dq) + (sq2 - 2.0) * min(dr, dq)
 
     best = {start: 0.0}
-    parent = {start: None}
+    parent: dict[tuple[int, int], tuple[int, int] | None] = {start: None}
     heap = [(h(*start), 0.0, start)]
     closed = set()
     while heap:
@@ -305,9 +312,10 @@ def astar_python(cost: np.ndarray, start: tuple[int, int], goal: tuple[int, int]
             continue
         if node == goal:
             path = []
-            while node is not None:
-                path.append(node)
-                node = parent[node]
+            step: tuple[int, int] | None = node
+            while step is not None:
+                path.append(step)
+                step = parent[step]
             return np.array(path[::-1], int), g
         closed.add(node)
         r, q = node

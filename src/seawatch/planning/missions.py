@@ -39,7 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from seawatch.geometry.angles import wrap_angle
-from seawatch.mapping.grid import rasterize_circles
+from seawatch.mapping.grid import OccupancyGrid, rasterize_circles
 from seawatch.mapping.perception_map import PerceptionMap
 from seawatch.planning.astar import PlanResult, plan_path, segment_free
 from seawatch.planning.cpa import choose_velocity
@@ -134,17 +134,16 @@ class Navigator:
         self.window_margin_m = window_margin_m
         self.fallback_radius_scale = fallback_radius_scale
         self.plan: PlanResult | None = None
-        self._key = None
+        self._key: tuple[int, float, float, int] | None = None
         self._t_plan = -math.inf
         self.replans = 0
-        self.grid = None
+        self.grid: OccupancyGrid | None = None
 
     def _replan(self, t: float, pos: np.ndarray, goal: np.ndarray, world_map: PerceptionMap, stamp_ns: int) -> None:
         m = self.window_margin_m
         lo = np.minimum(pos, goal) - m
         hi = np.maximum(pos, goal) + m
-        plan = grid = None
-        for scale in (1.0, 0.75, self.fallback_radius_scale):
+        for scale in (1.0, 0.75, self.fallback_radius_scale):  # runs at least once: sets plan, grid
             grid = world_map.occupancy_grid(lo[0], lo[1], hi[0] - lo[0], hi[1] - lo[1], stamp_ns, radius_scale=scale)
             for a, b in self.walls:  # virtual walls (the gate line outside its posts)
                 n = max(2, int(np.hypot(*(b - a)) / (0.5 * grid.cell_size_m)) + 1)
@@ -209,7 +208,8 @@ class Navigator:
         that an obstacle appearing or vanishing elsewhere does not flip the boat from one side
         of an obstacle to the other (the turn back is what brings it inside a safety radius)."""
         old = self.plan
-        if (old is None or not old.ok or not plan.ok or len(old.path) < 2 or self.scale != 1.0
+        # (a plan is ok exactly when its path is not None)
+        if (old is None or old.path is None or plan.path is None or len(old.path) < 2 or self.scale != 1.0
                 or float(np.hypot(*(old.path[-1] - plan.path[-1]))) > 1.0):
             return plan
         i, _, proj, _ = _project(old.path, pos)
@@ -274,6 +274,8 @@ class Navigator:
 
     def _carrot(self, pos: np.ndarray) -> np.ndarray:
         """The point ``lookahead_m`` along the path beyond the projection of ``pos``."""
+        # only called with a plan that has a path (see steer)
+        assert self.plan is not None and self.plan.path is not None
         path = self.plan.path
         if len(path) < 2:
             return path[-1]

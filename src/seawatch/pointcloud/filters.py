@@ -98,7 +98,9 @@ def statistical_outlier_mask(xyz, k: int = 8, std_ratio: float = 2.0) -> np.ndar
     ``mean + std_ratio * std`` of that statistic over the cloud."""
     p = _xyz(xyz)
     keep = np.zeros(len(p), bool)
-    idx, tree = (np.zeros(0, int), None) if len(p) == 0 else _finite_tree(p)
+    if len(p) == 0:
+        return keep
+    idx, tree = _finite_tree(p)
     if len(idx) <= 1:
         keep[idx] = True
         return keep

@@ -64,15 +64,16 @@ class ChartMask:
     @classmethod
     def from_config(cls, chart, origin: LocalTangentPlane | None = None) -> ChartMask:
         """From a :class:`~seawatch.config.processing.ChartMaskConfig`."""
-        enu, geo = [], []
+        enu: list[np.ndarray] = []
+        geo: list[np.ndarray] = []
         for poly in chart.polygons:
             (geo if poly.geodetic else enu).append(np.asarray(poly.vertices, float))
         if chart.geojson_path:
             geo.extend(load_geojson_polygons(chart.geojson_path))
-        if geo and origin is None:
-            raise ValueError("chart: geodetic polygons need the world origin (a LocalTangentPlane)")
         rings = list(enu)
         if geo:
+            if origin is None:
+                raise ValueError("chart: geodetic polygons need the world origin (a LocalTangentPlane)")
             rings.extend(cls.from_geodetic(geo, origin).polygons_enu())
         return cls(rings, chart.margin_m)
 

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from numpy.typing import NDArray
 
 from seawatch.types import Detection
 
@@ -111,7 +112,8 @@ def cluster_covariance(points, range_sigma_m: float, bearing_sigma_rad: float,
 
 def drop_land_clusters(xyz, clusters: list[np.ndarray], max_area_m2: float):
     """Split clusters into (kept, land): land clusters have a 2D hull area above the limit."""
-    kept, land = [], []
+    kept: list[np.ndarray] = []
+    land: list[np.ndarray] = []
     p = np.asarray(xyz)
     for idx in clusters:
         area = polygon_area(convex_hull_2d(p[idx, :2])) if len(idx) >= 3 else 0.0
@@ -152,7 +154,7 @@ class ClusterDescriptors:
     ``order`` lists the clustered point indices sorted by label, ``starts`` the first position
     of each cluster in it (so cluster ``k`` is ``order[starts[k]:starts[k + 1]]``)."""
 
-    order: np.ndarray  # (M,)
+    order: NDArray[np.intp]  # (M,)
     starts: np.ndarray  # (K,)
     n_points: np.ndarray  # (K,)
     centroid: np.ndarray  # (K, 3)
@@ -164,7 +166,7 @@ class ClusterDescriptors:
     def __len__(self) -> int:
         return len(self.n_points)
 
-    def indices(self, k: int) -> np.ndarray:
+    def indices(self, k: int) -> NDArray[np.intp]:
         end = self.starts[k + 1] if k + 1 < len(self.starts) else len(self.order)
         return self.order[self.starts[k]:end]
 
@@ -250,7 +252,7 @@ def land_and_hulls(xyz, desc: ClusterDescriptors, max_area_m2: float):
     hulls: list = [None] * len(desc)
     box_area = desc.size[:, 0] * desc.size[:, 1]
     for k in np.flatnonzero((box_area > max_area_m2) & (desc.n_points >= 3)):
-        xy = p[desc.indices(k), :2].astype(np.float64)
+        xy = p[desc.indices(int(k)), :2].astype(np.float64)
         if polygon_area(_extreme_octagon(xy)) > max_area_m2 * (1 + 1e-9):
             is_land[k] = True  # a polygon inside the hull is already too large: no hull needed
             continue

@@ -366,9 +366,9 @@ def _frames(record: RunRecord) -> str:
     if not record.samples:
         return ('<section id="frames"><h2>Sample frames</h2>'
                 + _na("no camera frames were sampled in this run") + "</section>")
-    ranges = [np.asarray(s.lidar_range_m, float).ravel() for s in record.samples
-              if s.lidar_range_m is not None and len(s.lidar_range_m)]
-    ranges = np.concatenate(ranges) if ranges else np.zeros(0)
+    per_sample = [np.asarray(s.lidar_range_m, float).ravel() for s in record.samples
+                  if s.lidar_range_m is not None and len(s.lidar_range_m)]
+    ranges = np.concatenate(per_sample) if per_sample else np.zeros(0)
     ranges = ranges[np.isfinite(ranges)]
     range_max = float(np.ceil(np.percentile(ranges, 98) / 10.0) * 10.0) if len(ranges) else 100.0
     range_max = max(range_max, 10.0)

@@ -60,4 +60,4 @@ class RunRecord:
     land: list[np.ndarray] = field(default_factory=list)
     stage_seconds: dict[str, float] = field(default_factory=dict)
     evaluation: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
-    summary: dict[str, Any] = field(default_factory=dict)
+    summary: Any = field(default_factory=dict)  # a RunSummary, or the plain dict of an older record

@@ -75,8 +75,8 @@ def render_checkerboard(camera: PinholeCamera, optical_from_board: RigidTransfor
     grid = np.column_stack([guu.ravel(), gvv.ravel()])
     dist = np.zeros(5) if camera.distortion.size == 0 else camera.distortion
     try:
-        gxy = cv2.undistortPoints(grid.reshape(-1, 1, 2), camera.K, dist, None, None,
-                                  (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 40, 1e-12))
+        gxy = cv2.undistortPoints(grid.reshape(-1, 1, 2), camera.K, dist,
+                                  criteria=(cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 40, 1e-12))
     except cv2.error:  # an OpenCV without the criteria argument
         gxy = camera.pixel_to_normalized(grid)
     gxy = np.asarray(gxy).reshape(len(gv), len(gu), 2)

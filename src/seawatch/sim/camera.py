@@ -84,6 +84,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import Any
 
 import cv2
 import numpy as np
@@ -93,10 +94,10 @@ from scipy.spatial.transform import Rotation
 from seawatch.config import CameraConfig
 from seawatch.geometry.camera import PinholeCamera
 from seawatch.geometry.horizon import EARTH_RADIUS_M, HorizonLine, horizon_dip, horizon_line
-from seawatch.geometry.transforms import OPTICAL_FROM_BODY_ROTATION
+from seawatch.geometry.transforms import OPTICAL_FROM_BODY_ROTATION, RigidTransform
 from seawatch.sim.objects import Primitive, primitive_mesh
 from seawatch.sim.sensors import SimSample
-from seawatch.sim.world import SEA_STATES
+from seawatch.sim.world import SEA_STATES, OwnshipState
 from seawatch.types import CameraFrame
 
 __all__ = ["CameraSimulator", "SEMANTIC_CLASSES", "EXPOSURE_S", "NEAR_PLANE_M"]
@@ -164,6 +165,7 @@ def _interleave(planar: np.ndarray) -> np.ndarray:
 def _make_look(cond) -> _Look:
     weather, tod = cond.weather, cond.time_of_day
     sun_el = cond.sun_elevation
+    look: dict[str, Any]
     if weather == "sunny":
         look = dict(zenith=_c(0.40, 0.54, 0.80), horizon=_c(0.78, 0.83, 0.88), haze=_c(0.80, 0.84, 0.88),
                     water=_c(0.09, 0.20, 0.19), cloud_lit=_c(0.97, 0.97, 0.97), cloud_dark=_c(0.74, 0.77, 0.81),
@@ -563,8 +565,8 @@ class _Pose:
     height: float
     dip: float
     rotation: Rotation
-    world_from_base: object
-    ownship: object
+    world_from_base: RigidTransform
+    ownship: OwnshipState
     camera_rpy: tuple
 
 
@@ -592,6 +594,11 @@ class _Batch:
             self.fixed = np.round(safe * _ONE).astype(np.int32)
 
 
+_Colour = tuple[float, ...]
+# a face of an item: (batch start, point count or whole mesh, colour or (visible faces, colours))
+_FaceSpec = tuple[int, _Mesh | int, _Colour | tuple[list[int], list[_Colour]]]
+
+
 class _Item:
     """One thing to draw: coloured faces, the polygon(s) it writes into the id buffer, bounds.
 
@@ -609,9 +616,9 @@ class _Item:
         self.concave = concave
         self.mean_colour = mean_colour
         self.hull_face = hull_face  # draw the hull itself in mean_colour (mirror images)
-        self.hull = None
+        self.hull: np.ndarray | None = None
         self.polys: list[np.ndarray] = []
-        self.bbox = None
+        self.bbox: tuple[int, int, int, int] | None = None
 
     def resolve(self, batch: _Batch, vignette=None) -> None:
         """Pixel polygons from the batch; ``vignette(u, v)`` darkens the colours by the lens
@@ -820,6 +827,7 @@ class CameraSimulator:
                 v = b0 + j + (za - thr) / (za - zb)
             ok &= np.isfinite(v)
             points = np.column_stack([cols[ok].astype(float), v[ok]])
+        line: HorizonLine | None
         if len(points) >= 2:
             line = HorizonLine.from_points(points[:, 0], points[:, 1])
         else:  # horizon out of view: the line still exists beyond the frame
@@ -1100,7 +1108,7 @@ class CameraSimulator:
         H, W = self.height, self.width
         yaw = math.atan2(pose.world_from_optical[1, 2], pose.world_from_optical[0, 2])
         wave = np.full((H - r0, W), 128.0, np.float32)  # 128 * (1 + relative brightness change)
-        raws = []
+        raws: list[tuple[int, np.ndarray, np.ndarray, float] | None] = []
         for k, layer in enumerate(self._layers + self._layers[:1]):  # the last: far streaks (see _sea_fields)
             off, gain_low = low["gains"][k]
             live = np.nonzero(np.abs(gain_low).max(axis=1) > 0.05)[0]
@@ -1113,7 +1121,8 @@ class CameraSimulator:
             texture, sign = layer.slope(yaw)
             raw = cv2.remap(texture, mp, None, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
             raws.append((start, mp, raw, sign))
-            sl = cv2.subtract(raw, 128.0, dtype=cv2.CV_32F)
+            # cv2 stubs lack the array-scalar overload OpenCV accepts for src2
+            sl = cv2.subtract(raw, 128.0, dtype=cv2.CV_32F)  # type: ignore[call-overload]
             cv2.multiply(sl, self._up(low["gains"][k], start, end), dst=sl, scale=sign)
             rows = wave[start - r0:end - r0]
             cv2.add(rows, sl, dst=rows)
@@ -1234,7 +1243,7 @@ class CameraSimulator:
         mirror_items = [it for it in mirror_items if it.bbox is not None]
         land_items.sort(key=lambda it: -it.key)
         mirror_items.sort(key=lambda it: -it.key)
-        land_boxes = {}
+        land_boxes: dict[int, tuple[int, int, int, int] | None] = {}
         for it in land_items:
             land_boxes[it.ident] = _union_bbox([land_boxes.get(it.ident), it.bbox])
         for entry in entries:
@@ -1273,7 +1282,8 @@ class CameraSimulator:
         """Draw items of all land: wall segments (three bands each), top caps, mirrored walls."""
         land = self._land
         cam = pose.position
-        items, mirrors = [], []
+        items: list[_Item] = []
+        mirrors: list[_Item] = []
         if not land["masses"]:
             return items, mirrors
         poly, edge, length, normal = land["poly"], land["edge"], land["length"], land["normal"]
@@ -1304,10 +1314,10 @@ class CameraSimulator:
                                      pose)  # (S, 3, 4, 3)
             mirror = self._to_optical(quads(zero, -hgt), pose)
             dq, dm = self._plane_distances(whole), self._plane_distances(mirror)
-            keep = ~(dq < 0).all(axis=1).any(axis=1)
-            keep_m = ~(dm < 0).all(axis=1).any(axis=1)
-            inside = (dq >= 0).all(axis=(1, 2))
-            inside_m = (dm >= 0).all(axis=(1, 2))
+            keep = ~np.all(dq < 0, axis=1).any(axis=1)
+            keep_m = ~np.all(dm < 0, axis=1).any(axis=1)
+            inside = np.all(dq >= 0, axis=(1, 2))
+            inside_m = np.all(dm >= 0, axis=(1, 2))
             segmid = 0.5 * (p0 + p1)
             d = np.hypot(cam[0] - segmid[:, 0], cam[1] - segmid[:, 1])
             tone = land["tone"][seg_edge]
@@ -1328,6 +1338,7 @@ class CameraSimulator:
                 spec = walls[j]
                 if spec is None:
                     continue
+                faces: list[_FaceSpec]
                 if inside[j]:
                     s0 = band_of[j]
                     faces = [(s0, 4, tuple(cl[j][1])), (s0 + 4, 4, tuple(cl[j][0])), (s0 + 8, 4, tuple(cl[j][2]))]
@@ -1359,7 +1370,7 @@ class CameraSimulator:
 
     def _add_polygons(self, polys: np.ndarray, keep, inside, batch: _Batch) -> dict:
         """Queue polygons (N, K, 3) for projection: {index: (start, point count)} (clipped if needed)."""
-        specs = {}
+        specs: dict[int, tuple[int, int] | None] = {}
         whole = np.nonzero(keep & inside)[0]
         if len(whole):
             k = polys.shape[1]
@@ -1371,7 +1382,7 @@ class CameraSimulator:
             specs[j] = (batch.add(p), len(p)) if len(p) >= 3 else None
         return specs
 
-    def _features(self, pose, batch, seg_edge, seg_n, usable, dist):
+    def _features(self, pose, batch, seg_edge, seg_n, usable, dist) -> dict[int, list[_FaceSpec]]:
         """Houses (day) or lights (night) on the visible wall segments: {segment: [face specs]}."""
         land = self._land
         feats = land["features"]
@@ -1421,7 +1432,7 @@ class CameraSimulator:
             albedo = 0.55 * palette[(f[:, 5] * 4).astype(int) % 4] + 0.45 * wall  # weathered, partly hidden
             cols = self._shade(albedo, normal, d)
         start = batch.add(q.reshape(-1, 3))
-        out: dict[int, list] = {}
+        out: dict[int, list[_FaceSpec]] = {}
         for n_, (s, col) in enumerate(zip(seg.tolist(), cols.tolist(), strict=True)):
             out.setdefault(s, []).append((start + 4 * n_, 4, tuple(col)))
         return out
@@ -1467,7 +1478,11 @@ class CameraSimulator:
                 r_px = self.camera.fx * radius_m / zr
                 mesh = _mesh(prim, _lod_segments(r_px))
                 if mesh is not None:
-                    prims.append((abs(cam[2] - mesh.z_mid), mesh, _mesh(prim, 16), r_px < 2.5))
+                    ref_mesh = _mesh(prim, 16)
+                    # the mesh is None only when the primitive is wholly under water, and its
+                    # highest point does not depend on the tessellation
+                    assert ref_mesh is not None
+                    prims.append((abs(cam[2] - mesh.z_mid), mesh, ref_mesh, r_px < 2.5))
             prims.sort(key=lambda x: -x[0])  # stacked parts: the one farther from eye level first
             inst += [(i, mesh, ref) for _, mesh, ref, _ in prims]
             tiny += [small for _, _, _, small in prims]
@@ -1536,6 +1551,8 @@ class CameraSimulator:
                 entry["items"].append(_Item(entry["dist"], [], ident=ident, hull=("vertices", start_v + a, b - a),
                                             mean_colour=col, hull_face=True))
             elif len(fidx):
+                faces: list[_FaceSpec]
+                hull: tuple[str, int, int] | tuple[str]
                 if inside[a:b].all():
                     faces = [(start_v + a, mesh, (fidx.tolist(), cols))]
                     hull = ("vertices", start_v + a, b - a)
@@ -1543,7 +1560,7 @@ class CameraSimulator:
                     outside_v = self._plane_distances(vo[a:b]) < 0.0  # (V, planes)
                     starts = mesh.offsets[:-1]
                     inside_f = np.logical_and.reduceat(inside[a:b][mesh.flat], starts)[fidx]
-                    gone_f = np.logical_and.reduceat(outside_v[mesh.flat], starts, axis=0).any(axis=1)[fidx]
+                    gone_f = np.any(np.logical_and.reduceat(outside_v[mesh.flat], starts, axis=0), axis=1)[fidx]
                     keep_f = [(f, c) for f, c, ok in zip(fidx.tolist(), cols, inside_f.tolist(), strict=True) if ok]
                     faces = [(start_v + a, mesh, ([f for f, _ in keep_f], [c for _, c in keep_f]))] if keep_f else []
                     for f, c, ok, gone in zip(fidx.tolist(), cols, inside_f.tolist(), gone_f.tolist(), strict=True):
@@ -2005,7 +2022,7 @@ class CameraSimulator:
         return {"semantic": sem, "reflection": refl, "instance": inst}
 
 
-def _bbox(pts) -> tuple | None:
+def _bbox(pts) -> tuple[int, int, int, int] | None:
     """Integer pixel bounds ``(u0, v0, u1, v1)`` (inclusive, padded by one) of fixed-point points."""
     if pts is None or len(pts) == 0:
         return None

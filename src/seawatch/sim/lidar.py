@@ -44,6 +44,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import NDArray
 
 from seawatch.config import LidarConfig
 from seawatch.geometry.angles import wrap_angle
@@ -145,14 +146,15 @@ class LidarSimulator:
         mount = self.world.base_from_sensor(self.name)
         r_mount = mount.rotation.as_matrix()
         t_mount = np.asarray(mount.translation, float)
-        mats, origins = [], []
+        mat_list: list[NDArray[np.float64]] = []
+        origin_list: list[NDArray[np.float64]] = []
         for k in knots:
             own = self.world.ownship(t + float(k))
             r_wb = own.rotation_matrix
-            mats.append(r_wb @ r_mount)
-            origins.append(r_wb @ t_mount + own.position)
-        mats = np.array(mats).reshape(_POSE_KNOTS, 9)
-        origins = np.array(origins)
+            mat_list.append(r_wb @ r_mount)
+            origin_list.append(r_wb @ t_mount + own.position)
+        mats = np.array(mat_list).reshape(_POSE_KNOTS, 9)
+        origins = np.array(origin_list)
         pose_t = self.world.world_from_sensor(self.name, t)  # the truth's pose, as before
         offsets = self.column_offsets_s
         rot = np.column_stack([np.interp(offsets, knots, mats[:, i]) for i in range(9)]).reshape(-1, 3, 3)

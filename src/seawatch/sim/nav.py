@@ -201,8 +201,8 @@ class ImuSimulator:
             angular_velocity_covariance=np.eye(3) * max(cfg.gyro_noise_rad_s, 1e-9) ** 2,
             linear_acceleration_covariance=np.eye(3) * max(cfg.accel_noise_m_s2, 1e-9) ** 2,
         )
-        q_true = [-c for c in q_true] if q_true[3] < 0 else list(q_true)
-        truth = {"orientation_xyzw": q_true, "angular_velocity": omega.tolist(),
+        q_true_xyzw = [-c for c in q_true] if q_true[3] < 0 else list(q_true)
+        truth = {"orientation_xyzw": q_true_xyzw, "angular_velocity": omega.tolist(),
                  "specific_force": force.tolist(), "gyro_bias": gyro_bias.tolist(),
                  "accel_bias": accel_bias.tolist()}
         return [SimSample(sample, truth)]

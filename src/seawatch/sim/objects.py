@@ -312,17 +312,17 @@ def primitive_mesh(primitive: Primitive, segments: int = 16) -> tuple[np.ndarray
     """
     if primitive.kind == "sphere":
         rings, cx, cy, cz = max(segments // 2, 4), *primitive.center
-        verts = [(cx, cy, cz + primitive.radius)]
+        sphere_verts = [(cx, cy, cz + primitive.radius)]
         for i in range(1, rings):
             theta = math.pi * i / rings
             for j in range(segments):
                 phi = 2 * math.pi * j / segments
-                verts.append((cx + primitive.radius * math.sin(theta) * math.cos(phi),
-                              cy + primitive.radius * math.sin(theta) * math.sin(phi),
-                              cz + primitive.radius * math.cos(theta)))
-        verts.append((cx, cy, cz - primitive.radius))
-        faces = []
-        bottom = len(verts) - 1
+                sphere_verts.append((cx + primitive.radius * math.sin(theta) * math.cos(phi),
+                                     cy + primitive.radius * math.sin(theta) * math.sin(phi),
+                                     cz + primitive.radius * math.cos(theta)))
+        sphere_verts.append((cx, cy, cz - primitive.radius))
+        faces: list[np.ndarray] = []
+        bottom_index = len(sphere_verts) - 1
 
         def ring(i, j):
             return 1 + (i - 1) * segments + (j % segments)
@@ -331,8 +331,8 @@ def primitive_mesh(primitive: Primitive, segments: int = 16) -> tuple[np.ndarray
             faces.append(np.array([0, ring(1, j), ring(1, j + 1)]))
             for i in range(1, rings - 1):
                 faces.append(np.array([ring(i, j), ring(i + 1, j), ring(i + 1, j + 1), ring(i, j + 1)]))
-            faces.append(np.array([ring(rings - 1, j), bottom, ring(rings - 1, j + 1)]))
-        return np.asarray(verts, float), faces
+            faces.append(np.array([ring(rings - 1, j), bottom_index, ring(rings - 1, j + 1)]))
+        return np.asarray(sphere_verts, float), faces
 
     if primitive.kind == "frustum":
         cx, cy, _ = primitive.center

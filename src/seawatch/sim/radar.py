@@ -52,9 +52,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import cache
+from typing import Any
 
 import numpy as np
 import scipy.fft
+from numpy.typing import NDArray
 
 from seawatch.config import MarineRadarConfig
 from seawatch.geometry.angles import wrap_angle
@@ -341,8 +343,9 @@ class MarineRadarSimulator:
     def _objects(self, rng, scene: Scene, spoke_times, ant_xy, look, h_a) -> dict:
         """Every object's contributions (spoke, cell, power) and the shadows of big hulls."""
         S, R, cell = self.n_spokes, self.n_cells, self.cell_m
-        out = {k: [] for k in ("s", "j", "power", "mean", "id", "slope", "near_j",
-                               "block_s", "block_j", "block_slope")}
+        out: dict[str, list[NDArray[Any]]] = {
+            k: [] for k in ("s", "j", "power", "mean", "id", "slope", "near_j",
+                            "block_s", "block_j", "block_slope")}
         truth = []
         s_mid = S // 2
         horizon_reach = self.config.max_range_m
@@ -418,9 +421,10 @@ class MarineRadarSimulator:
                     out["block_s"].append(spokes[hit])
                     out["block_j"].append(np.minimum((near[hit] / cell).astype(np.int64), R - 1))
                     out["block_slope"].append(((scat.block_top_m - h_a) / near[hit]).astype(np.float32))
-        result = {k: (np.concatenate(v) if v else np.zeros(0, np.int64 if k in ("s", "j", "near_j", "block_s", "block_j")
-                                                               else (np.int32 if k == "id" else np.float64)))
-                  for k, v in out.items()}
+        result: dict[str, Any] = {
+            k: (np.concatenate(v) if v else np.zeros(0, np.int64 if k in ("s", "j", "near_j", "block_s", "block_j")
+                                                     else (np.int32 if k == "id" else np.float64)))
+            for k, v in out.items()}
         result["truth"] = truth
         return result
 
@@ -474,7 +478,8 @@ class MarineRadarSimulator:
         order = np.argsort(entry, axis=1)
         return tuple(np.take_along_axis(a, order, 1) for a in (entry, exit_, which, cos_inc))
 
-    def _land(self, ant_xy, look_dir, look, h_a, object_shadow, blockers):
+    def _land(self, ant_xy, look_dir, look, h_a, object_shadow,
+              blockers) -> tuple[NDArray[np.float32], NDArray[np.int32], NDArray[np.bool_]]:
         """Smeared land power (S, R), land id per cell, cells inside land; adds land blockers.
 
         Stretches are visited nearest first on every spoke, so each one is checked against

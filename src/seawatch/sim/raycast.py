@@ -197,6 +197,7 @@ def _cap_hits(p, d, z, upper: bool, inside_fn):
 
 
 def _hit_frustum(prim: _Compiled, p: np.ndarray, d: np.ndarray):
+    assert prim.center is not None  # set by _compile for every frustum
     px, py, pz = p[:, 0] - prim.center[0], p[:, 1] - prim.center[1], p[:, 2]
     dx, dy, dz = d[:, 0], d[:, 1], d[:, 2]
     k, a0, z0, z1 = prim.slope, prim.a0, prim.z0, prim.z1
@@ -242,6 +243,8 @@ def _hit_prism_walls(starts, ends, z0, z1, p, d):
 
 
 def _hit_prism(prim: _Compiled, p: np.ndarray, d: np.ndarray):
+    # set by _compile_prism for every prism
+    assert prim.polygon is not None and prim.outward is not None
     t_wall, wall = _hit_prism_walls(prim.starts, prim.ends, prim.z0, prim.z1, p, d)
     poly = prim.polygon
     top = _cap_hits(p, d, prim.z1, True, lambda q: points_in_polygon(q, poly))
@@ -307,9 +310,11 @@ def _prim_sphere(prim: _Compiled) -> tuple[np.ndarray, float]:
             centre, radius = np.asarray(prim.center, float), float(prim.radius)
         else:
             if prim.kind == "frustum":
+                assert prim.center is not None  # set by _compile for every frustum
                 cx, cy = float(prim.center[0]), float(prim.center[1])
                 half_xy = max(abs(prim.radius_bottom), abs(prim.radius_top))
             else:
+                assert prim.polygon is not None  # set by _compile_prism for every prism
                 lo, hi = prim.polygon.min(axis=0), prim.polygon.max(axis=0)
                 cx, cy = 0.5 * float(lo[0] + hi[0]), 0.5 * float(lo[1] + hi[1])
                 half_xy = 0.5 * math.hypot(float(hi[0] - lo[0]), float(hi[1] - lo[1]))

@@ -151,7 +151,7 @@ class _Trajectory:
         dt = np.diff(t)
         self.yaw_rate = np.append(np.diff(self.yaw) / dt, 0.0) if len(t) > 1 else np.zeros(1)
 
-    def at(self, t: float):
+    def at(self, t: float) -> tuple[float, float, float, float]:
         x = float(np.interp(t, self.t, self.x))
         y = float(np.interp(t, self.t, self.y))
         yaw = float(np.interp(t, self.t, self.yaw))
@@ -224,10 +224,10 @@ class World:
             ))
         self.land: list[LandMass] = []
         default_colours = {"land": (0.30, 0.36, 0.25), "pier": (0.50, 0.47, 0.42), "breakwater": (0.48, 0.48, 0.46)}
-        for spec in scenario.land:
-            poly = _ccw(np.asarray(spec.polygon, float))
-            self.land.append(LandMass(spec.name, poly, spec.height_m, spec.kind,
-                                      spec.colour or default_colours[spec.kind]))
+        for land_spec in scenario.land:
+            poly = _ccw(np.asarray(land_spec.polygon, float))
+            self.land.append(LandMass(land_spec.name, poly, land_spec.height_m, land_spec.kind,
+                                      land_spec.colour or default_colours[land_spec.kind]))
         self._sensor_mounts = {
             s.name: RigidTransform.from_euler_rpy(*s.mount.rpy, translation=s.mount.translation)
             for s in config.sensors

@@ -47,7 +47,7 @@ def classify_colour(lab: np.ndarray, water_l: float, water_ab=None) -> tuple[str
     # the shaded underside of any buoy votes black: black wins only when no other colour has
     # a vote of its own (>= 0.15)
     coloured = {k: v for k, v in fractions.items() if k != "black"}
-    best = max(coloured, key=coloured.get)
+    best = max(coloured, key=coloured.__getitem__)
     if coloured[best] >= 0.15 or (coloured[best] >= 0.1 and fractions["black"] >= 0.15):
         return best, fractions
     return ("black" if fractions["black"] >= 0.15 else None), fractions
@@ -68,5 +68,5 @@ def post_colour_vote(pixels: np.ndarray) -> str | None:
     green = np.count_nonzero((g > 50) & (g > 1.4 * r) & (g > 1.1 * b))
     white = np.count_nonzero((np.minimum(np.minimum(r, g), b) > 170) & (np.ptp(p, axis=1) < 40))
     counts = {"red": red, "green": green, "white": white}
-    best = max(counts, key=counts.get)
+    best = max(counts, key=counts.__getitem__)
     return best if counts[best] >= 2 else None

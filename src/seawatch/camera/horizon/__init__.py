@@ -100,7 +100,7 @@ class HorizonFilter:
         self.gate_rad = np.radians(gate_deg)
         self.max_misses = int(max_misses)
         self.miss_decay = float(miss_decay)
-        self._state = None  # (theta, v_centre, confidence)
+        self._state: tuple[float, float, float] | None = None  # (theta, v_centre, confidence)
         self._misses = 0
 
     def _make(self, t, v, c, method) -> HorizonEstimate:

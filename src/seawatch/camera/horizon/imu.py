@@ -25,8 +25,13 @@ def predict_imu(camera: PinholeCamera, world_from_optical, height_m: float,
     """The horizon predicted from attitude: ``geometry.horizon.horizon_line``.
 
     Confidence ``exp(-band / (0.05 H))`` falls with the pixel uncertainty ``fy * sigma``.
+    ``ValueError`` when the attitude puts no horizon in front of the camera
+    (``horizon_line`` is None).
     """
     line = horizon_line(camera, world_from_optical, height_m, refraction_coefficient)
+    if line is None:  # an estimate without a line would fail wherever it is used
+        raise ValueError("predict_imu: no horizon in front of the camera at this attitude "
+                         "(camera pointing at the sky or straight down)")
     band = band_half_width_px(camera, attitude_sigma_rad)
     conf = float(np.exp(-band / (0.05 * camera.height)))
     return HorizonEstimate(line, conf, "imu", {"band_px": band})

@@ -87,6 +87,7 @@ class BagLayout:
                 if len(users) == 1 and topic not in main:
                     self._topics[(name, role)] = topic
                 else:
+                    assert config is not None  # wanted is empty without a config
                     own = config.sensor(name).topic
                     self._topics[(name, role)] = f"{own}/{'camera_info' if role == 'camera_info' else 'vel'}"
         self._by_topic: dict[str, tuple[str, str]] = {t: k for k, t in self._topics.items()}

@@ -227,8 +227,8 @@ class McapFile:
                 return [(cid, log_time, body[22:])], None
             elif opcode == _OP_METADATA:
                 name, pos = _read_str(body, 0)
-                data, _ = _read_map(body, pos)
-                return [], (name, data)
+                meta, _ = _read_map(body, pos)
+                return [], (name, meta)
             elif opcode == _OP_CHUNK:
                 return self._chunk(body, partial), None
         except (struct.error, UnicodeDecodeError, ValueError) as exc:

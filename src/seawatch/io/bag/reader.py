@@ -13,7 +13,7 @@ from __future__ import annotations
 import json
 import warnings
 from collections import Counter
-from collections.abc import Callable, Collection, Iterator
+from collections.abc import Callable, Collection, Generator, Iterator
 from contextlib import closing
 from pathlib import Path
 from typing import Any
@@ -158,7 +158,7 @@ class BagReader:
         self._attitude = AttitudeMerge(self._mount_rpy, _MERGE_WINDOW_NS)  # IMU attitude for the GNSS fixes
 
     # -- sources ---------------------------------------------------------------------------
-    def _events(self) -> Iterator[tuple]:
+    def _events(self) -> Generator[tuple, None, None]:
         return BagEvents(self.path, self._warn, self.stats).events()
 
     # -- routing and conversion ------------------------------------------------------------

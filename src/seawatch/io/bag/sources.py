@@ -11,7 +11,7 @@ through ``rosbags.highlevel.AnyReader`` (which sorts by time itself).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Generator, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -55,7 +55,7 @@ class BagEvents:
         self._typestores: dict[int, Any] = {}
         self._schema_ok: dict[tuple[int, int], bool] = {}
 
-    def events(self) -> Iterator[tuple]:
+    def events(self) -> Generator[tuple, None, None]:
         path = self.path
         if path.is_dir():
             files = rosbag2_mcap_files(path)

@@ -30,7 +30,15 @@ from pydantic import BaseModel
 from seawatch.config import ConfigError, SeawatchConfig, validate_model
 
 __all__ = ["ChainContext", "ChainOutput", "ChainSpec", "PoseState", "SensorChain", "build_chains",
-           "pose_from_nav", "register_chain", "registered_chains"]
+           "mount_transform", "pose_from_nav", "register_chain", "registered_chains"]
+
+
+def mount_transform(sensor: Any) -> Any:
+    """``base_link`` from the sensor frame (its config's REP 103 mount) as a ``RigidTransform``."""
+    from seawatch.geometry.transforms import RigidTransform
+
+    roll, pitch, yaw = sensor.mount.rpy
+    return RigidTransform.from_euler_rpy(roll, pitch, yaw, translation=sensor.mount.translation)
 
 
 def pose_from_nav(nav: Any, plane: Any) -> Any:

@@ -51,13 +51,19 @@ import cv2
 import numpy as np
 
 from seawatch.camera.detect import BoxDetection, ClassicalDetector, sea_sky_filter
-from seawatch.camera.horizon import HorizonFilter, detect_horizon, fuse_estimates, predict_imu
+from seawatch.camera.horizon import (
+    HorizonEstimate,
+    HorizonFilter,
+    detect_horizon,
+    fuse_estimates,
+    predict_imu,
+)
 from seawatch.camera.image import as_rgb, is_flat
 from seawatch.camera.quality import denoise, no_reference_e
 from seawatch.camera.ranging import MonocularRanger
 from seawatch.config.processing import CameraChainConfig
 from seawatch.geometry.horizon import HorizonLine, camera_world_from_optical
-from seawatch.geometry.transforms import RigidTransform
+from seawatch.pipeline.chains import mount_transform
 from seawatch.types import CameraFrame, Detection, NavState
 
 __all__ = ["CameraChain", "CameraResult", "scale_horizon"]
@@ -113,8 +119,7 @@ class CameraChain:
         self.options = options or CameraChainConfig()
         self.ranger = MonocularRanger.from_config(camera_config)
         self.camera = self.ranger.camera
-        self.mount = RigidTransform.from_euler_rpy(*camera_config.mount.rpy,
-                                                   translation=camera_config.mount.translation)
+        self.mount = mount_transform(camera_config)
         self.height_m = float(camera_config.mount.translation[2])
         s = float(self.options.detect_scale)
         mask = [[((u + 0.5) * s - 0.5, (v + 0.5) * s - 0.5) for u, v in poly]
@@ -184,7 +189,7 @@ class CameraChain:
             self.filter = HorizonFilter(w)
             self._with_prior = rot is not None
         method = self.options.horizon_method
-        prior = None
+        prior: HorizonEstimate | None = None
         if rot is not None:
             assert nav is not None  # rot is derived from it
             sigma = DEFAULT_ATTITUDE_SIGMA_RAD
@@ -193,8 +198,11 @@ class CameraChain:
                             math.radians(0.1))
             kwargs = {"camera": self.camera, "world_from_optical": rot, "height_m": self.height_m,
                       "attitude_sigma_rad": sigma}
-            prior = predict_imu(**kwargs)
-            if not _line_in_view(prior.line, w, h):
+            try:
+                prior = predict_imu(**kwargs)
+            except ValueError:  # no horizon in front of the camera at all (looking up or down)
+                prior = None
+            if prior is None or not _line_in_view(prior.line, w, h):
                 out.degraded = "horizon out of view (camera attitude: no sea/sky boundary in the image)"
                 sec["horizon"] = time.perf_counter() - t1
                 return None

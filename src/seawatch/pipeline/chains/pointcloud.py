@@ -25,6 +25,7 @@ from seawatch.pipeline.chains import (
     ChainOutput,
     PoseState,
     SensorChain,
+    mount_transform,
     register_chain,
 )
 from seawatch.pipeline.events import CloudEvent
@@ -42,7 +43,7 @@ class PointCloudChain(SensorChain):
         super().__init__(sensor, context)
         self.detector = detector
         self.takes_sweeps = takes_sweeps
-        self.mount = RigidTransform.from_euler_rpy(*sensor.mount.rpy, translation=sensor.mount.translation)
+        self.mount = mount_transform(sensor)
 
     def handle(self, message, pose: PoseState) -> list[ChainOutput]:
         if pose.nav is None:

@@ -47,24 +47,24 @@ def bench_bag(cache_dir: Path, duration_s: float = 30.0, seed: int = 1, progress
 def run_bench(cache_dir: Path, out_json: Path | None = None, duration_s: float = 30.0, seed: int = 1,
               sequential_peer: bool = True, progress: bool = False, **overrides) -> dict:
     """Simulate (once) and process the bench mission; returns (and writes) the bench JSON."""
-    from seawatch.pipeline.run import RunOptions, execution_mode, process_bag
+    from seawatch.pipeline.run import RunOptions, process_bag
 
     t0 = time.perf_counter()
     bag = bench_bag(cache_dir, duration_s, seed, progress)
     simulate_s = time.perf_counter() - t0
     runs = {}
-    # the default run (execution mode "auto": chosen from the machine) and, as the peer in the
-    # same call, the mode it did not choose
-    variants: dict[str, dict] = {"default": {}}
-    chosen = execution_mode(overrides.get("reader", "auto"))[0]
-    if sequential_peer:
-        peer = "sequential" if chosen != "inline" else "workers"
-        mode = "inline" if peer == "sequential" else "process"
-        variants[peer] = {"camera_worker": mode, "reader": mode}
-    for name, extra in variants.items():
+    # the default run (execution mode "auto": chosen from the machine at its start) and, as the
+    # peer in the same call, the mode it did not choose
+    variants: list[tuple[str, dict]] = [("default", {})]
+    while variants:
+        name, extra = variants.pop(0)
         out = Path(cache_dir) / f"run-{name}"
         options = RunOptions(progress=progress, **{**overrides, **extra})
         result = process_bag(bag, out, options=options)
+        if name == "default" and sequential_peer:
+            chosen = result.summary.options.reader if result.summary.options else "process"
+            peer, mode = ("sequential", "inline") if chosen != "inline" else ("workers", "process")
+            variants.append((peer, {"camera_worker": mode, "reader": mode}))
         s = result.summary
         runs[name] = {
             "wall_s": s.wall_seconds, "setup_s": s.setup_seconds, "stream_s": s.stream_seconds,

@@ -69,9 +69,9 @@ class RunOptions:
     """How a run executes and what it writes (what it computes is the config's).
 
     ``camera_worker`` / ``reader``: run the camera chain / the bag reader in a child
-    ``"process"``, a ``"thread"``, ``"inline"``, or ``"auto"``: child processes when the machine
-    has at least 1.5 cores free (cores minus the 1-minute load average), else inline (on a busy
-    2-core machine the processes only add copying). ``samples``: camera frames kept for the
+    ``"process"``, a ``"thread"``, ``"inline"``, or ``"auto"``: child processes when at least 1.5
+    cores are free now (``/proc/stat`` over a quarter second), else inline (on a busy 2-core
+    machine the processes only add copying). ``samples``: camera frames kept for the
     report; ``progress``: a progress bar on stderr; ``perception_mcap`` / ``report_html``: write
     those outputs; ``mcap_cloud_rate_hz``: point clouds per second and sensor copied into
     ``perception.mcap`` (0 = all); ``history_period_s``: sampling of the report's histories.
@@ -98,16 +98,38 @@ class RunOptions:
             raise ValueError(f"samples: must be >= 0, got {self.samples}")
 
 
+def _busy_cores(window_s: float = 0.25) -> tuple[float, str]:
+    """Cores the rest of the machine keeps busy now: ``/proc/stat`` sampled over ``window_s``
+    (this process sleeps meanwhile), else the 1-minute load average (which lags by a minute)."""
+    def sample() -> tuple[int, int]:
+        with open("/proc/stat", encoding="ascii") as f:
+            values = [int(v) for v in f.readline().split()[1:]]
+        idle = values[3] + (values[4] if len(values) > 4 else 0)  # idle + iowait
+        return sum(values[:8]), idle
+
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    try:
+        total0, idle0 = sample()
+        time.sleep(window_s)
+        total1, idle1 = sample()
+    except (OSError, ValueError, IndexError):
+        load = os.getloadavg()[0] if hasattr(os, "getloadavg") else 0.0
+        return min(float(cores), load), "load average"
+    machine = os.cpu_count() or cores
+    busy = machine * (1.0 - (idle1 - idle0) / max(1, total1 - total0))
+    return min(float(cores), busy), "busy now"
+
+
 def execution_mode(requested: str) -> tuple[str, str]:
-    """``(mode, why)`` for a requested worker mode; ``"auto"`` is decided from the machine."""
+    """``(mode, why)`` for a requested worker mode; ``"auto"`` is decided from the machine: child
+    processes when at least 1.5 of this process's cores are free now, else one process."""
     if requested != "auto":
         return requested, "requested"
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else 0.0
-    free = cores - load
-    if free >= 1.5:
-        return "process", f"auto: {cores} cores, load {load:.1f}: child processes"
-    return "inline", f"auto: {cores} cores, load {load:.1f}: one process"
+    busy, how = _busy_cores()
+    if cores - busy >= 1.5:
+        return "process", f"auto: {cores} cores, {busy:.1f} {how}: child processes"
+    return "inline", f"auto: {cores} cores, {busy:.1f} {how}: one process"
 
 
 @dataclass
@@ -208,7 +230,8 @@ class Run:
         self.timer = StageTimer()
         self.errors: dict[str, dict] = {}
         self.camera_mode, camera_why = execution_mode(options.camera_worker)
-        self.reader_mode, reader_why = execution_mode(options.reader)
+        self.reader_mode, reader_why = (self.camera_mode, camera_why) if options.reader == options.camera_worker \
+            else execution_mode(options.reader)
         self.execution = f"reader {self.reader_mode} ({reader_why}); camera {self.camera_mode} ({camera_why})"
         self.chains = build_chains(config, ChainContext(
             config, self.plane, self.land, self.camera_mode, self.timer, self._error, self._want_sample))

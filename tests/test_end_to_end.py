@@ -435,3 +435,36 @@ def test_ten_second_lidar_dropout_the_radar_carries_on_and_the_lidar_recovers(tm
     after = [r for r, t in zip(reports, stamps, strict=True) if t >= t0 + 14e9]
     assert any("lidar" in ob["source_tracks"] for r in after for ob in r["obstacles"])
     assert s["tracker_stats"]["lidar"]["scans"] >= s["messages"]["lidar"] - 1  # the first may precede the first fix
+
+
+@pytest.mark.parametrize(("sig", "code"), [("SIGTERM", 143), ("SIGINT", 130)])
+def test_a_signal_finishes_every_output_and_exits_non_zero(harbor_bag, tmp_path, sig, code):
+    """SIGTERM or SIGINT mid-run: summary 'interrupted' (not 'running'), a complete MCAP, exit
+    128 + the signal number. Every camera frame is processed (rate 0) so the run lasts seconds."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from mcap.reader import make_reader
+
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "seawatch.cli", "run", str(harbor_bag), "--out", str(out),
+                             "--no-workers", "--quiet", "--camera-rate", "0", "--no-report"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    jsonl = out / "obstacles.jsonl"
+    deadline = time.monotonic() + 120
+    while proc.poll() is None and time.monotonic() < deadline:
+        if jsonl.is_file() and jsonl.stat().st_size > 0:
+            break
+        time.sleep(0.02)
+    assert proc.poll() is None, "the run ended before the signal could be sent"
+    proc.send_signal(getattr(signal, sig))
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == code, err.decode()[-2000:]
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "interrupted" and s["interrupted_by"] == sig
+    assert 0 < s["stream_seconds"] < DURATION_S - 0.5
+    with (out / "perception.mcap").open("rb") as f:
+        summary = make_reader(f).get_summary()  # only a finished file has its summary section
+    assert summary is not None and summary.statistics.message_count > 0

@@ -188,6 +188,7 @@ def run(
     """Run every sensor chain, tracking and fusion on a recording; write reports, MCAP log and HTML report."""
     from seawatch.config import ConfigError, load_config
     from seawatch.pipeline import process_bag
+    from seawatch.pipeline.run import RunError
 
     if not input_bag.exists():
         fail(f"{input_bag}: no such bag")
@@ -199,11 +200,16 @@ def run(
         result = process_bag(input_bag, out, cfg, options=options, topic_map=topic_map or None, overrides=overrides)
     except ConfigError as exc:
         fail(f"invalid config\n{exc}")
+    except RunError as exc:
+        fail(str(exc), code=1)
     except (ValueError, FileNotFoundError) as exc:
         fail(str(exc))
     console.print(_results_table(result, f"{input_bag.name}: {sum(result.messages.values())} messages, "
                                  f"{result.reports} obstacle reports"))
     _print_run_summary(result)
+    if result.summary.interrupted_by is not None:  # every output was finished; say it was cut short
+        say(f"[yellow]interrupted by {result.summary.interrupted_by}[/yellow]")
+        raise typer.Exit(143 if result.summary.interrupted_by == "SIGTERM" else 130)
 
 
 def convert(

@@ -23,9 +23,13 @@ def write_item(stream, item, flush: bool = True) -> None:
 
 
 def read_item(stream):
-    """The next item of ``stream``, or ``None`` at its end (or a cut-off length)."""
+    """The next item of ``stream``, or ``None`` at its end: a cut-off length or a cut-off pickle
+    (the writer died mid-item) end the stream too, so a dead child reads as an ended one."""
     head = stream.read(8)
     if len(head) < 8:
         return None
     (n,) = struct.unpack("<Q", head)
-    return pickle.loads(stream.read(n))
+    data = stream.read(n)
+    if len(data) < n:
+        return None
+    return pickle.loads(data)

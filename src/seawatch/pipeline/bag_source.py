@@ -26,6 +26,7 @@ and an exception raised by the reader is re-raised in the caller.
 
 from __future__ import annotations
 
+import pickle
 import subprocess
 import warnings
 from collections.abc import Iterable, Iterator
@@ -182,10 +183,13 @@ def _child_main(argv) -> None:
     pickles on stdout, batches of slimmed messages with the intake guard's counts, then
     ``("end", stats, warnings, error)``."""
     import json
+    import signal
     import sys
 
     from seawatch.pipeline._pipe import write_item
 
+    # a Ctrl-C reaches the whole process group: the parent stops the run and closes the pipe
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     warnings.simplefilter("ignore")  # collected in reader.warnings and re-issued by the parent
     from seawatch.config import parse_config
 
@@ -281,9 +285,15 @@ class BagSource:
         stream = process.stdout
         try:
             while True:
-                item = read_item(stream)
+                try:
+                    item = read_item(stream)
+                except (pickle.UnpicklingError, EOFError, ValueError):  # torn by a dying child
+                    item = None
                 if item is None:
-                    code = process.wait()
+                    code = process.poll()
+                    if code is None:  # the stream broke but the child lives (blocked on the pipe)
+                        process.terminate()
+                        code = process.wait(timeout=5.0)
                     raise RuntimeError(f"{self.path}: the bag reader process ended early (exit code {code})")
                 if item[0] == "msgs":
                     self.intake = item[2]

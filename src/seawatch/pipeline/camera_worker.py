@@ -40,6 +40,8 @@ class CameraProcess:
                                       stdin=subprocess.PIPE, stdout=subprocess.PIPE, bufsize=1 << 20)
         self._requests: queue.Queue = queue.Queue()
         self._pending: queue.Queue = queue.Queue()  # futures in submission order
+        self._lock = threading.Lock()
+        self._dead: str | None = None  # why the child is gone; later submits fail at once
         self._requests.put(("init", camera_config, options))
         self._writer = threading.Thread(target=self._write_loop, name="camera-worker-in", daemon=True)
         self._reader = threading.Thread(target=self._read_loop, name="camera-worker-out", daemon=True)
@@ -48,7 +50,11 @@ class CameraProcess:
 
     def submit(self, frame, nav, keep_image: bool = False) -> Future:
         future: Future = Future()
-        self._pending.put(future)
+        with self._lock:
+            if self._dead is not None:
+                future.set_exception(RuntimeError(self._dead))
+                return future
+            self._pending.put(future)
         self._requests.put(("frame", frame, nav, keep_image))
         return future
 
@@ -83,8 +89,10 @@ class CameraProcess:
             else:
                 future.set_exception(payload if isinstance(payload, BaseException) else RuntimeError(str(payload)))
         code = self._proc.wait()
-        while not self._pending.empty():
-            self._pending.get().set_exception(RuntimeError(f"the camera worker process ended (exit code {code})"))
+        with self._lock:
+            self._dead = f"the camera worker process ended (exit code {code})"
+            while not self._pending.empty():
+                self._pending.get().set_exception(RuntimeError(self._dead))
 
     def close(self) -> None:
         """Finish the queued frames, then stop the child."""
@@ -97,7 +105,11 @@ class CameraProcess:
 
 
 def _child_main() -> None:
+    import signal
     import warnings
+
+    # a Ctrl-C reaches the whole process group: the parent finishes the run and closes stdin
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
     warnings.simplefilter("ignore")
     from seawatch.pipeline.chains.camera_chain import CameraChain

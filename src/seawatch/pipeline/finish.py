@@ -73,7 +73,8 @@ def build_summary(run: Run) -> RunSummary:
     camera_settings = run.config.processing.camera
     return RunSummary(
         bag=str(run.bag),
-        status="interrupted" if run.interrupted else "complete",
+        status="failed" if run.failure is not None else ("interrupted" if run.interrupted else "complete"),
+        interrupted_by=run.interrupted,
         truncated=bool(source.stats.get("truncated")),
         reader_mode=run.reader_mode,
         stream_seconds=round(stream_s, 3),

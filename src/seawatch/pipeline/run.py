@@ -54,7 +54,15 @@ from seawatch.pipeline.events import NavEvent, RunContext, Sink, TickEvent, Trut
 from seawatch.pipeline.summary import RunSummary
 from seawatch.types import NavState
 
-__all__ = ["RunOptions", "RunResult", "StageTimer", "process_bag", "SCORING_RANGE_M"]
+__all__ = ["RunError", "RunOptions", "RunResult", "StageTimer", "process_bag", "SCORING_RANGE_M"]
+
+
+class RunError(RuntimeError):
+    """The run could not read its input to the end; ``summary.json`` says what was done."""
+
+
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, turned into the same clean stop as SIGINT."""
 
 #: a sensor silent for longer than this many periods (plus one second) is degraded
 SILENT_PERIODS = 5
@@ -244,7 +252,8 @@ class Run:
         self.fused_now: list = []
         self.reports = 0
         self.detections = dict.fromkeys(self.chains, 0)
-        self.interrupted = False
+        self.interrupted: str | None = None  # SIGINT / SIGTERM
+        self.failure: BaseException | None = None
         self.summary: RunSummary | None = None
         self.sinks = self._sinks(out_dir)
 
@@ -337,6 +346,7 @@ class Run:
                            self.config.processing.camera.rate_hz, bool(self.config.sensors_of_type("gnss")),
                            cameras, truth, self.config.pipeline.reorder_tolerance_s, self.types)
         self.source = source
+        previous = _catch_sigterm()
         try:
             t_read = time.perf_counter()
             for message in source:  # in time order: the intake guard ran where the reader runs
@@ -345,14 +355,25 @@ class Run:
                 progress.update(((self.stream_stamp or 0) - (self.first_stamp or 0)) * 1e-9)
                 t_read = time.perf_counter()
             self._flush_chains(None)
+        except _Terminated:
+            self.interrupted = "SIGTERM"
         except KeyboardInterrupt:
-            self.interrupted = True
+            self.interrupted = "SIGINT"
+        except Exception as exc:  # noqa: BLE001 - the input failed: finish the outputs, then raise
+            self.failure = exc
+            self._error("source", exc, self.stream_stamp)
         finally:
+            _restore_sigterm(previous)
             source.close()
             for chain in self.chains.values():
                 chain.close()
             progress.close(((self.stream_stamp or 0) - (self.first_stamp or 0)) * 1e-9)
-        return self._finish(total)
+        result = self._finish(total)
+        if self.failure is not None:
+            where = f"; what was done is in {self.out_dir / 'summary.json'}" if self.out_dir is not None else ""
+            raise RunError(f"{self.bag}: the run stopped: {type(self.failure).__name__}: {self.failure}{where}") \
+                from self.failure
+        return result
 
     def _step(self, message: Any) -> None:
         stamp = message.stamp_ns
@@ -464,6 +485,27 @@ class Run:
                          process_wall_s=summary.wall_seconds, record=self.report_sink.record,
                          out_dir=self.out_dir, warnings=list(self.source.warnings),
                          truth_times=self.evaluation_sink.evaluation.truth_times)
+
+
+def _catch_sigterm() -> Any:
+    """SIGTERM ends the run like SIGINT (outputs finished, status interrupted); main thread only."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return None
+
+    def handler(signum: int, frame: Any) -> None:
+        raise _Terminated()
+
+    return signal.signal(signal.SIGTERM, handler)
+
+
+def _restore_sigterm(previous: Any) -> None:
+    import signal
+
+    if previous is not None:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def process_bag(bag, out_dir=None, config: SeawatchConfig | None = None, options: RunOptions | None = None,

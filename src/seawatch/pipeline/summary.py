@@ -78,7 +78,9 @@ class RunSummary(_Record):
     """Everything ``summary.json`` holds about one run."""
 
     bag: str
-    status: Literal["running", "complete", "interrupted"] = "running"
+    status: Literal["running", "complete", "interrupted", "failed"] = Field(
+        "running", description="failed: the input could not be read to its end (see errors['source'])")
+    interrupted_by: str | None = Field(None, description="SIGINT or SIGTERM when status is interrupted")
     truncated: bool = False
     reader_mode: str = ""
     stream_seconds: float = 0.0

@@ -16,7 +16,6 @@ import math
 import numpy as np
 import pytest
 from mcap.reader import make_reader
-from mcap.writer import CompressionType, Writer
 
 from seawatch.geometry.horizon import HorizonLine
 from seawatch.pipeline import RunOptions, process_bag
@@ -44,38 +43,12 @@ def intact_run(harbor_bag, tmp_path_factory):
     return process_bag(harbor_bag, out, reader="process", camera_worker="process"), out
 
 
-def _rewrite(src, dst, edit, chunk_size=32 * 1024):
-    """Copy an MCAP file message by message; ``edit(list of [topic, log_time, data])`` returns
-    the list to write, in file order (small chunks keep a moved message in a later chunk)."""
-    with open(src, "rb") as f:
-        reader = make_reader(f)
-        metadata = [(m.name, dict(m.metadata)) for m in reader.iter_metadata()]
-        items, channels = [], {}
-        for schema, channel, message in reader.iter_messages(log_time_order=False):
-            channels[channel.topic] = (schema, channel)
-            items.append([channel.topic, message.log_time, message.data])
-    items = edit(items)
-    with open(dst, "wb") as f:
-        writer = Writer(f, chunk_size=chunk_size, compression=CompressionType.ZSTD)
-        writer.start(profile="ros2", library="test")
-        for name, data in metadata:
-            writer.add_metadata(name, data)
-        ids = {}
-        for topic, (schema, channel) in channels.items():
-            sid = writer.register_schema(schema.name, schema.encoding, schema.data)
-            ids[topic] = writer.register_channel(topic, channel.message_encoding, sid, dict(channel.metadata))
-        for seq, (topic, log_time, data) in enumerate(items):
-            writer.add_message(ids[topic], log_time, data, log_time, sequence=seq)
-        writer.finish()
-    return dst
-
-
 def _start_ns(items):
     return min(t for _, t, _ in items)
 
 
 def _drop(topic, start_s, end_s):
-    """A ``_rewrite`` edit that removes ``topic``'s messages from ``start_s`` to ``end_s`` after the first message."""
+    """A ``rewrite`` edit that removes ``topic``'s messages from ``start_s`` to ``end_s`` after the first message."""
     def edit(items):
         t0 = _start_ns(items)
         return [it for it in items if not (it[0] == topic and t0 + start_s * 1e9 <= it[1] < t0 + end_s * 1e9)]
@@ -165,9 +138,9 @@ def test_worker_processes_do_not_change_the_result(harbor_bag, intact_run, tmp_p
 # -- damaged input -------------------------------------------------------------------------------
 
 
-def test_sensor_dropout_is_reported_and_the_others_carry_on(harbor_bag, intact_run, tmp_path):
+def test_sensor_dropout_is_reported_and_the_others_carry_on(rewrite, harbor_bag, intact_run, tmp_path):
     """The lidar is silent from 0.8 s to 2.6 s (scaled-down version of the issue's 10 s)."""
-    bag = _rewrite(harbor_bag, tmp_path / "dropout.mcap", _drop("/lidar/points", 0.8, 2.6))
+    bag = rewrite(harbor_bag, tmp_path / "dropout.mcap", _drop("/lidar/points", 0.8, 2.6))
     result = process_bag(bag, tmp_path / "out", **LEAN)
     s = result.summary.model_dump(mode="json")
     assert s["errors"] == {} and s["status"] == "complete"
@@ -183,7 +156,7 @@ def test_sensor_dropout_is_reported_and_the_others_carry_on(harbor_bag, intact_r
     assert len(stamps) == intact["reports"] and max(np.diff(stamps)) == 100_000_000
 
 
-def test_corrupt_images_duplicates_and_late_messages_are_counted(harbor_bag, tmp_path):
+def test_corrupt_images_duplicates_and_late_messages_are_counted(rewrite, harbor_bag, tmp_path):
     import cv2
 
     from seawatch.io.rosmsgs import typestore
@@ -215,7 +188,7 @@ def test_corrupt_images_duplicates_and_late_messages_are_counted(harbor_bag, tmp
         at = next(k for k, it in enumerate(out) if it[1] >= t_late)
         return out[:at] + moved + out[at:]
 
-    bag = _rewrite(harbor_bag, tmp_path / "damaged.mcap", edit)
+    bag = rewrite(harbor_bag, tmp_path / "damaged.mcap", edit)
     result = process_bag(bag, tmp_path / "out", **LEAN)
     s = result.summary.model_dump(mode="json")
     assert s["errors"] == {} and s["status"] == "complete"
@@ -369,7 +342,6 @@ def test_projected_lidar_points_land_on_their_objects(harbor_bag):
 def test_perception_mcap_has_camera_calibration_and_class_safety_radii(intact_run):
     """perception.mcap: one CameraCalibration per camera (from the config's intrinsics) and map
     discs of the class safety radius of each fused obstacle (MapConfig, WAM-V III.F)."""
-    from mcap.reader import make_reader
 
     from seawatch.mapping.config import MapConfig, safety_class
 
@@ -400,7 +372,7 @@ def test_perception_mcap_has_camera_calibration_and_class_safety_radii(intact_ru
     assert checked > 0
 
 
-def test_ten_second_lidar_dropout_the_radar_carries_on_and_the_lidar_recovers(tmp_path):
+def test_ten_second_lidar_dropout_the_radar_carries_on_and_the_lidar_recovers(rewrite, tmp_path):
     """The issue's case at full length: the lidar silent for 10 s of a 15 s harbor run (no
     camera, to keep the simulation short). The radar keeps reporting through the gap, the
     summary names the lidar with its gap, and the lidar's tracker finds objects again after."""
@@ -414,7 +386,7 @@ def test_ten_second_lidar_dropout_the_radar_carries_on_and_the_lidar_recovers(tm
     bag = tmp_path / "harbor15.mcap"
     record(world, bag, sensors=sims, progress=False)
 
-    cut = _rewrite(bag, tmp_path / "dropout10.mcap", _drop("/lidar/points", 3.0, 13.0))
+    cut = rewrite(bag, tmp_path / "dropout10.mcap", _drop("/lidar/points", 3.0, 13.0))
     result = process_bag(cut, tmp_path / "out", **LEAN)
     s = result.summary.model_dump(mode="json")
     assert s["status"] == "complete" and s["errors"] == {}
@@ -446,7 +418,6 @@ def test_a_signal_finishes_every_output_and_exits_non_zero(harbor_bag, tmp_path,
     import sys
     import time
 
-    from mcap.reader import make_reader
 
     out = tmp_path / "out"
     proc = subprocess.Popen([sys.executable, "-m", "seawatch.cli", "run", str(harbor_bag), "--out", str(out),

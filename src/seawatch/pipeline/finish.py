@@ -39,6 +39,11 @@ def degraded_sensors(run: Run, cameras: dict[str, dict[str, Any]]) -> list[Degra
         if gap > SILENT_PERIODS * 1e9 / cfg.rate_hz + 1e9:
             out.append(DegradedSensor(sensor=name, reason=f"silent for {gap * 1e-9:.1f} s",
                                       longest_gap_s=round(gap * 1e-9, 3)))
+        chain = run.chains.get(name)
+        reason = chain.degraded() if chain is not None else None
+        if reason is not None:
+            out.append(DegradedSensor(sensor=name, reason=reason))
+            continue
         st = cameras.get(name)
         if st is not None:
             bad = sum(st["skipped"].values()) + sum(st["degraded"].values())

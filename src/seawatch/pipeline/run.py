@@ -355,6 +355,9 @@ class Run:
                 progress.update(((self.stream_stamp or 0) - (self.first_stamp or 0)) * 1e-9)
                 t_read = time.perf_counter()
             self._flush_chains(None)
+            if sum(source.intake.messages.values()) == sum(source.intake.unrouted.values()):
+                self.failure = _nothing_mapped(self.config, source.stats)
+                self._error("source", self.failure, None)
         except _Terminated:
             self.interrupted = "SIGTERM"
         except KeyboardInterrupt:
@@ -485,6 +488,15 @@ class Run:
                          process_wall_s=summary.wall_seconds, record=self.report_sink.record,
                          out_dir=self.out_dir, warnings=list(self.source.warnings),
                          truth_times=self.evaluation_sink.evaluation.truth_times)
+
+
+def _nothing_mapped(config: SeawatchConfig, reader_stats: dict[str, Any]) -> ValueError:
+    """The error of a recording none of whose topics maps to a sensor of the platform."""
+    topics = sorted(reader_stats.get("counts", {}))
+    wanted = ", ".join(f"{s.topic} ({s.name})" for s in config.sensors)
+    return ValueError(f"no message of the platform's sensors [{wanted}]; the recording's topics: "
+                      f"{', '.join(topics) if topics else 'none (an empty recording)'}; map them with "
+                      "--topic TOPIC=SENSOR")
 
 
 def _catch_sigterm() -> Any:

@@ -108,6 +108,10 @@ class SensorChain:
         """Per-sensor statistics for ``summary.json`` (camera frames), if any."""
         return None
 
+    def degraded(self) -> str | None:
+        """Why the sensor gave the run nothing usable although it sent messages, if so."""
+        return None
+
 
 @dataclass(frozen=True)
 class ChainSpec:

@@ -154,6 +154,13 @@ class CameraSensorChain(SensorChain):
         if self.worker is not None:
             self.worker.close()
 
+    def degraded(self) -> str | None:
+        st = self.stats
+        if st["frames"] and not st["processed"]:
+            return (f"none of its {st['frames']} frames was processed ({st['before_nav']} before the first fix, "
+                    f"{st['decimated']} decimated, the others undecodable)")
+        return None
+
     def summary(self) -> dict[str, Any]:
         st = self.stats
         return {**{k: v for k, v in st.items() if not isinstance(v, Counter)},

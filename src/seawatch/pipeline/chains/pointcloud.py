@@ -44,6 +44,7 @@ class PointCloudChain(SensorChain):
         self.detector = detector
         self.takes_sweeps = takes_sweeps
         self.mount = mount_transform(sensor)
+        self.clouds = self.empty = 0
 
     def handle(self, message, pose: PoseState) -> list[ChainOutput]:
         if pose.nav is None:
@@ -53,12 +54,19 @@ class PointCloudChain(SensorChain):
             return [ChainOutput(event=CloudEvent(message, self.sensor_config.type))]
         if not cloud and not self.takes_sweeps:
             return []
+        self.clouds += 1
+        self.empty += int(len(message) == 0) if cloud else int(message.intensities.size == 0)
         world_from_sensor = pose.pose @ self.mount
         timer = self.context.timer
         result = timer.call(f"{self.sensor}/obstacles", self.detector.run, message, world_from_sensor)
         dets = result.detections
         event = CloudEvent(message, self.sensor_config.type, dets) if cloud else None
         return [ChainOutput(scan=self._scan(message.stamp_ns, dets, world_from_sensor), event=event)]
+
+    def degraded(self) -> str | None:
+        if self.clouds and self.empty == self.clouds:
+            return f"every one of its {self.clouds} scans was empty (no finite point)"
+        return None
 
     def _scan(self, stamp_ns: int, dets, world_from_sensor: RigidTransform):
         from seawatch.tracking.tracker import Scan

@@ -1,0 +1,43 @@
+"""Shared test helpers: rewriting an MCAP recording message by message (damaged-input tests)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+
+
+def rewrite_mcap(src: Path, dst: Path, edit: Callable[[list], list], chunk_size: int = 32 * 1024) -> Path:
+    """Copy an MCAP file message by message; ``edit(list of [topic, log_time, data])`` returns
+    the list to write, in file order (small chunks keep a moved message in a later chunk)."""
+    from mcap.reader import make_reader
+    from mcap.writer import CompressionType, Writer
+
+    with open(src, "rb") as f:
+        reader = make_reader(f)
+        metadata = [(m.name, dict(m.metadata)) for m in reader.iter_metadata()]
+        items, channels = [], {}
+        for schema, channel, message in reader.iter_messages(log_time_order=False):
+            channels[channel.topic] = (schema, channel)
+            items.append([channel.topic, message.log_time, message.data])
+    items = edit(items)
+    with open(dst, "wb") as f:
+        writer = Writer(f, chunk_size=chunk_size, compression=CompressionType.ZSTD)
+        writer.start(profile="ros2", library="test")
+        for name, data in metadata:
+            writer.add_metadata(name, data)
+        ids = {}
+        for topic, (schema, channel) in channels.items():
+            sid = writer.register_schema(schema.name, schema.encoding, schema.data)
+            ids[topic] = writer.register_channel(topic, channel.message_encoding, sid, dict(channel.metadata))
+        for seq, (topic, log_time, data) in enumerate(items):
+            writer.add_message(ids[topic], log_time, data, log_time, sequence=seq)
+        writer.finish()
+    return dst
+
+
+@pytest.fixture(scope="session")
+def rewrite():
+    """:func:`rewrite_mcap`, for tests that damage a recording."""
+    return rewrite_mcap

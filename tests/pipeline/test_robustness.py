@@ -1,0 +1,119 @@
+"""Bad runs end clearly: a dead child process, a recording nothing maps, sensors that send only
+empty data -- an error that says what happened, or a degraded sensor with the reason."""
+
+from __future__ import annotations
+
+import io
+import time
+
+import numpy as np
+import pytest
+
+from seawatch.config import load_config
+from seawatch.config.processing import CameraChainConfig
+from seawatch.pipeline._pipe import read_item, write_item
+from seawatch.pipeline.camera_worker import CameraProcess
+from seawatch.types import CameraFrame
+
+
+def test_a_cut_pickle_reads_as_the_end_of_the_stream():
+    buf = io.BytesIO()
+    write_item(buf, ("msgs", list(range(100))))
+    data = buf.getvalue()
+    assert read_item(io.BytesIO(data)) == ("msgs", list(range(100)))
+    assert read_item(io.BytesIO(data[:-5])) is None  # the writer died mid-item
+    assert read_item(io.BytesIO(data[:4])) is None
+
+
+def test_a_dead_camera_worker_fails_pending_and_later_frames_at_once():
+    cfg = load_config("simulated").sensor("front")
+    worker = CameraProcess(cfg, CameraChainConfig())
+    frame = CameraFrame(1, "front", "cam", np.zeros((cfg.height, cfg.width, 3), np.uint8))
+    try:
+        assert worker.submit(frame, None).result(timeout=60).skipped == "flat image (no contrast)"
+        worker._proc.kill()
+        worker._proc.wait(timeout=10)
+        deadline = time.monotonic() + 10
+        while worker._dead is None and time.monotonic() < deadline:
+            time.sleep(0.01)
+        with pytest.raises(RuntimeError, match=r"camera worker process ended \(exit code -9\)"):
+            worker.submit(frame, None).result(timeout=5)
+    finally:
+        worker.close()
+
+
+@pytest.fixture(scope="module")
+def lidar_bag(tmp_path_factory):
+    """2 s of the harbor with the lidar, IMU and GNSS of the ``simulated`` platform."""
+    from seawatch.sim.presets import build_preset
+    from seawatch.sim.recorder import build_simulators, record
+    from seawatch.sim.world import World
+
+    world = World(build_preset("harbor", 1, duration_s=2.0))
+    sims = [s for s in build_simulators(world)[0] if s.config.type in ("lidar", "imu", "gnss")]
+    bag = tmp_path_factory.mktemp("robust") / "lidar.mcap"
+    record(world, bag, sensors=sims, progress=False)
+    return bag
+
+
+LEAN = {"perception_mcap": False, "report_html": False, "reader": "inline", "camera_worker": "inline"}
+
+
+def test_a_reader_process_that_ends_early_stops_the_run_with_a_clear_error(monkeypatch, lidar_bag, tmp_path):
+    """The reader child's stream ends after a few batches: RunError naming it, summary 'failed'."""
+    import seawatch.pipeline._pipe as pipe
+    from seawatch.pipeline import RunSummary, process_bag
+    from seawatch.pipeline.run import RunError
+
+    bag = lidar_bag
+    real, calls = pipe.read_item, {"n": 0}
+
+    def cut_after_three(stream):
+        calls["n"] += 1
+        return real(stream) if calls["n"] <= 3 else None
+
+    monkeypatch.setattr(pipe, "read_item", cut_after_three)
+    out = tmp_path / "out"
+    with pytest.raises(RunError, match="the bag reader process ended early"):
+        process_bag(bag, out, reader="process", camera_worker="inline", perception_mcap=False, report_html=False)
+    summary = RunSummary.read(out / "summary.json")
+    assert summary.status == "failed" and "bag reader process ended early" in summary.errors["source"].first
+    assert 0 < sum(summary.messages.values()) < 240  # what arrived before the cut was processed
+
+
+def test_a_recording_no_topic_of_which_maps_is_an_error_listing_its_topics(lidar_bag, tmp_path):
+    from seawatch.config import load_config
+    from seawatch.pipeline import RunSummary, process_bag
+    from seawatch.pipeline.run import RunError
+
+    base = load_config("simulated")
+    renamed = base.model_copy(update={"sensors": [s.model_copy(update={"topic": f"/robot{s.topic}"})
+                                                  for s in base.sensors]})
+    with pytest.raises(RunError, match=r"no message of the platform's sensors \[/robot/camera.*; the "
+                       r"recording's topics: .*/lidar/points.*--topic TOPIC=SENSOR"):
+        process_bag(lidar_bag, tmp_path, renamed, **LEAN)
+    assert RunSummary.read(tmp_path / "summary.json").status == "failed"
+    # the same recording with its topics mapped runs
+    mapping = {s.topic: s.name for s in base.sensors}
+    assert sum(process_bag(lidar_bag, None, renamed, topic_map=mapping, **LEAN).summary.detections.values()) > 0
+
+
+def test_a_lidar_sending_only_non_finite_points_is_degraded(lidar_bag, tmp_path, rewrite):
+    from seawatch.io.rosmsgs import typestore
+    from seawatch.pipeline import process_bag
+
+    store = typestore()
+
+    def nan_clouds(items):
+        for it in items:
+            if it[0] == "/lidar/points":
+                msg = store.deserialize_cdr(it[2], "sensor_msgs/msg/PointCloud2")
+                msg.data = np.full_like(msg.data, 0xFF)  # every float is NaN
+                it[2] = store.serialize_cdr(msg, "sensor_msgs/msg/PointCloud2")
+        return items
+
+    bag = rewrite(lidar_bag, tmp_path / "nan.mcap", nan_clouds)
+    s = process_bag(bag, None, **LEAN).summary
+    degraded = {d.sensor: d.reason for d in s.degraded_sensors}
+    assert degraded["lidar"].startswith("every one of its") and "scans was empty" in degraded["lidar"]
+    assert s.reader["dropped_points"] > 0 and s.detections["lidar"] == 0

@@ -85,3 +85,30 @@ def test_yaml_syntax_error_has_line(tmp_path):
 def test_mount_radians():
     cam = load_config("philos").sensor("camera_left")
     assert cam.mount.rpy[2] == pytest.approx(math.radians(45))
+
+
+def test_numbers_bounds_and_topics_are_strict():
+    """YAML that pydantic's lax mode would take (``true`` as 1.0, ``"10"`` as 10), a 720 degree
+    pitch, two sensors on one topic and a fusion rate of 1 kHz are errors naming the field."""
+    for field, value, message in (("rate_hz", True, "rate_hz: expected a number, got true"),
+                                  ("rate_hz", "10", "rate_hz: expected a number, got '10'"),
+                                  ("width", False, "width: expected a number, got false")):
+        data = _wamv_dict()
+        data["sensors"][0][field] = value
+        with pytest.raises(ConfigError, match=rf"sensors\[0\] \(camera 'front'\): {message}"):
+            parse_config(data)
+    data = _wamv_dict()
+    data["sensors"][0]["mount"]["pitch_deg"] = 720
+    with pytest.raises(ConfigError, match=r"mount\.pitch_deg: Input should be less than or equal to 180"):
+        parse_config(data)
+    data = _wamv_dict()
+    data["sensors"][1]["topic"] = data["sensors"][0]["topic"]
+    with pytest.raises(ConfigError, match="sensors 'front' and 'lidar' both read topic"):
+        parse_config(data)
+    data = _wamv_dict()
+    data["tracking"] = {"fusion_rate_hz": 1000}
+    with pytest.raises(ConfigError, match=r"tracking\.fusion_rate_hz: Input should be less than or equal to 100"):
+        parse_config(data)
+    data = _wamv_dict()
+    data["sensors"][0]["rate_hz"] = 15  # an integer is a number
+    assert parse_config(data).sensors[0].rate_hz == 15.0

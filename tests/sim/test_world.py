@@ -61,7 +61,7 @@ def _scenario(**extra):
 
 
 def test_scenario_errors_name_the_field(tmp_path):
-    with pytest.raises(ScenarioError, match=r"objects\[0\].type: Value error, unknown object type 'wale'"):
+    with pytest.raises(ScenarioError, match=r"objects\[0\].type: unknown object type 'wale'"):
         _scenario(objects=[{"type": "wale", "x_m": 1, "y_m": 2}])
     with pytest.raises(ScenarioError, match="duration_s: Input should be greater than 0"):
         _scenario(duration_s=-1)

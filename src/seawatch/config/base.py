@@ -10,10 +10,11 @@ validated by :func:`validate_model`, so a misspelled field reads the same everyw
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Any
+from types import UnionType
+from typing import Annotated, Any, Union, get_args, get_origin
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 __all__ = [
     "ConfigError",
@@ -35,9 +36,32 @@ class ConfigError(ValueError):
 
 
 class StrictModel(BaseModel):
-    """A frozen pydantic model that rejects unknown fields and validates its defaults."""
+    """A frozen pydantic model that rejects unknown fields and validates its defaults; a number
+    field takes numbers only (YAML ``rate_hz: true`` or ``"10"`` is an error, not 1.0 or 10)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _numbers_are_numbers(cls, data: Any) -> Any:
+        if isinstance(data, dict):
+            for name, value in data.items():
+                field = cls.model_fields.get(name) if isinstance(name, str) else None
+                if field is not None and isinstance(value, bool | str) and _numeric(field.annotation):
+                    shown = str(value).lower() if isinstance(value, bool) else repr(value)
+                    raise ValueError(f"{name}: expected a number, got {shown}")
+        return data
+
+
+def _numeric(annotation: Any) -> bool:
+    """Whether a field's type is a number (int or float, optional or annotated), not a bool or text."""
+    origin = get_origin(annotation)
+    if origin is Annotated:
+        return _numeric(get_args(annotation)[0])
+    if origin in (Union, UnionType):
+        args = [a for a in get_args(annotation) if a is not type(None)]
+        return bool(args) and all(_numeric(a) for a in args)
+    return annotation in (int, float)
 
 
 def _format_location(data: Any, loc: tuple) -> str:
@@ -76,7 +100,8 @@ def validate_model(model: type[BaseModel], data: Any, source: str, error: type[C
         lines = []
         for err in exc.errors():
             where = _format_location(data, tuple(err["loc"]))
-            msg = "unknown field (misspelled?)" if err["type"] == "extra_forbidden" else err["msg"]
+            msg = "unknown field (misspelled?)" if err["type"] == "extra_forbidden" \
+                else str(err["msg"]).removeprefix("Value error, ")
             lines.append(f"{source}: {where}: {msg}")
         raise error("\n".join(lines)) from None
 

@@ -66,9 +66,9 @@ class Mount(StrictModel):
     x_m: FiniteFloat = 0.0
     y_m: FiniteFloat = 0.0
     z_m: FiniteFloat = 0.0
-    roll_deg: FiniteFloat = 0.0
-    pitch_deg: FiniteFloat = 0.0
-    yaw_deg: FiniteFloat = 0.0
+    roll_deg: Annotated[float, Field(ge=-180, le=180, allow_inf_nan=False)] = 0.0
+    pitch_deg: Annotated[float, Field(ge=-180, le=180, allow_inf_nan=False)] = 0.0
+    yaw_deg: Annotated[float, Field(ge=-360, le=360, allow_inf_nan=False)] = 0.0
 
     @property
     def translation(self) -> tuple[float, float, float]:
@@ -277,10 +277,14 @@ class SeawatchConfig(StrictModel):
     @model_validator(mode="after")
     def _unique_names(self) -> SeawatchConfig:
         seen: set[str] = set()
+        topics: dict[str, str] = {}
         for sensor in self.sensors:
             if sensor.name in seen:
                 raise ValueError(f"sensor name {sensor.name!r} is used twice")
             seen.add(sensor.name)
+            if sensor.topic in topics:
+                raise ValueError(f"sensors {topics[sensor.topic]!r} and {sensor.name!r} both read topic {sensor.topic!r}")
+            topics[sensor.topic] = sensor.name
         for name in self.pipeline.chains:
             if name not in seen:
                 raise ValueError(f"pipeline.chains names unknown sensor {name!r}")

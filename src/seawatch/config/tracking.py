@@ -303,8 +303,8 @@ class TrackingConfig(StrictModel):
     bearing + monocular range out to 300 m with a 50 m prior.
     """
 
-    fusion_rate_hz: PositiveFloat = Field(
-        10.0, description="fusion ticks (and obstacle reports) per second of stream time"
+    fusion_rate_hz: Annotated[float, Field(gt=0, le=100, allow_inf_nan=False)] = Field(
+        10.0, description="fusion ticks (and obstacle reports) per second of stream time (at most 100)"
     )
     tracker: TrackerSettings = TrackerSettings()
     lidar: SensorTrackingConfig = SensorTrackingConfig(

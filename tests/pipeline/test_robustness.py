@@ -117,3 +117,32 @@ def test_a_lidar_sending_only_non_finite_points_is_degraded(lidar_bag, tmp_path,
     degraded = {d.sensor: d.reason for d in s.degraded_sensors}
     assert degraded["lidar"].startswith("every one of its") and "scans was empty" in degraded["lidar"]
     assert s.reader["dropped_points"] > 0 and s.detections["lidar"] == 0
+
+
+def test_summary_lists_only_what_this_run_wrote(lidar_bag, tmp_path):
+    from seawatch.pipeline import process_bag
+
+    first = process_bag(lidar_bag, tmp_path, reader="inline", camera_worker="inline").summary
+    assert first.outputs == ["nmea.txt", "obstacles.jsonl", "perception.mcap", "report.html", "summary.json"]
+    second = process_bag(lidar_bag, tmp_path, **LEAN).summary  # the first run's MCAP and HTML stay
+    assert (tmp_path / "report.html").is_file()
+    assert second.outputs == ["nmea.txt", "obstacles.jsonl", "summary.json"]
+
+
+def test_a_topic_map_to_an_unknown_sensor_is_an_error_and_remap_is_its_ros_form(lidar_bag, tmp_path):
+    from typer.testing import CliRunner
+
+    from seawatch.cli import app
+    from seawatch.config import ConfigError
+    from seawatch.pipeline import process_bag
+
+    with pytest.raises(ConfigError, match=r"topic map /lidar/points -> 'lidr': the platform has no sensor 'lidr'"):
+        process_bag(lidar_bag, None, topic_map={"/lidar/points": "lidr"}, **LEAN)
+    runner = CliRunner()
+    bad = runner.invoke(app, ["run", str(lidar_bag), "--out", str(tmp_path / "a"), "--remap", "/lidar/points:=lidr"])
+    assert bad.exit_code == 2 and "no sensor 'lidr'" in bad.output
+    malformed = runner.invoke(app, ["run", str(lidar_bag), "--remap", "/lidar/points=lidar"])
+    assert malformed.exit_code == 2 and "--remap: expected TOPIC:=SENSOR" in malformed.output
+    ok = runner.invoke(app, ["run", str(lidar_bag), "--out", str(tmp_path / "b"), "--no-workers", "--quiet",
+                             "--no-report", "--no-mcap", "--remap", "/lidar/points:=lidar"])
+    assert ok.exit_code == 0, ok.output

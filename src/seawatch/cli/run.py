@@ -127,14 +127,16 @@ def _overrides(config: str | None, camera_rate: float | None = None, detect_scal
     return overrides
 
 
-def _topic_map(topic: list[str]) -> dict[str, str]:
-    """``--topic TOPIC=SENSOR`` items as a dict (exit 2 on a malformed one)."""
+def _topic_map(topic: list[str], remap: list[str] = ()) -> dict[str, str]:
+    """``--topic TOPIC=SENSOR`` and ROS-style ``--remap TOPIC:=SENSOR`` items as one dict (exit 2
+    on a malformed one)."""
     topic_map = {}
-    for item in topic:
-        name, sep, sensor = item.rpartition("=")
-        if not sep or not name or not sensor:
-            fail(f"--topic: expected TOPIC=SENSOR, got {item!r}")
-        topic_map[name] = sensor
+    for flag, items, sep in (("--topic", topic, "="), ("--remap", remap, ":=")):
+        for item in items:
+            name, found, sensor = item.rpartition(sep)
+            if not found or not name or not sensor:
+                fail(f"{flag}: expected TOPIC{sep}SENSOR, got {item!r}")
+            topic_map[name] = sensor
     return topic_map
 
 
@@ -173,6 +175,8 @@ def run(
                              "perception.mcap, report.html"),
     topic: list[str] = typer.Option([], "--topic", help="TOPIC=SENSOR: map a recorded topic to a config sensor "
                                     "(repeatable)"),
+    remap: list[str] = typer.Option([], "--remap", help="TOPIC:=SENSOR: the same in ROS's remapping form "
+                                    "(repeatable)"),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress bar"),
     camera_rate: float = _CAMERA_RATE,
     detect_scale: float = _DETECT_SCALE,
@@ -192,7 +196,7 @@ def run(
 
     if not input_bag.exists():
         fail(f"{input_bag}: no such bag")
-    topic_map = _topic_map(topic)
+    topic_map = _topic_map(topic, remap)
     overrides = _overrides(config, camera_rate, detect_scale, reflection, horizon, fusion_rate, assignments)
     options = _run_options(mcap, report, not quiet and sys.stderr.isatty(), workers)
     try:

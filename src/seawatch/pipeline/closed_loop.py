@@ -387,36 +387,25 @@ def check_mission_args(mission: str, perception: str) -> None:
         raise ValueError(f"perception: expected 'truth' or 'pipeline', got {perception!r}")
 
 
-def _run_one(args) -> MissionOutcome:
-    mission, seed, perception = args
-    return run_mission(mission, int(seed), perception)
-
-
-def run_many(mission: str, seeds, perception: str = "truth", progress=None, jobs: int = 1) -> dict:
+def run_many(mission: str, seeds, perception: str = "truth", progress=None, client=None) -> dict:
     """Run ``seeds`` and summarise: success rate, collisions, violations, clearance, time.
 
-    ``jobs`` > 1 runs the seeds in that many worker processes (``multiprocessing``, spawn);
-    the outcomes are the same as with one process (every run is seeded by its own seed)."""
+    ``client``: a Dask distributed ``Client`` (``seawatch.pipeline.batch.dask_client``) that
+    runs one seed per task (only the mission name, the seed and the mode travel); ``None``:
+    one after the other in this process. ``progress(outcome)`` is called in seed order either
+    way, and the outcomes are the same seed for seed (every run is seeded by its own seed)."""
     check_mission_args(mission, perception)
-    jobs = int(jobs)
-    if jobs < 1:
-        raise ValueError(f"jobs: expected >= 1, got {jobs}")
     seeds = [int(s) for s in seeds]
     outcomes = []
-    if jobs == 1 or len(seeds) <= 1:
-        for s in seeds:
-            o = run_mission(mission, s, perception)
-            outcomes.append(o)
-            if progress is not None:
-                progress(o)
+    if client is None:
+        results = (run_mission(mission, s, perception) for s in seeds)
     else:
-        import multiprocessing as mp
-
-        with mp.get_context("spawn").Pool(min(jobs, len(seeds))) as pool:
-            for o in pool.imap(_run_one, [(mission, s, perception) for s in seeds]):
-                outcomes.append(o)
-                if progress is not None:
-                    progress(o)
+        futures = client.map(run_mission, [mission] * len(seeds), seeds, [perception] * len(seeds), pure=False)
+        results = (f.result() for f in futures)
+    for o in results:
+        outcomes.append(o)
+        if progress is not None:
+            progress(o)
     return summarise(mission, perception, outcomes)
 
 

@@ -111,6 +111,8 @@ class Sink:
     wants_obstacles = False
     #: whether :meth:`close` needs the finished summary (the run closes the others first)
     needs_summary = False
+    #: the file of the output folder this sink wrote in this run (``summary.outputs``), if any
+    written: str | None = None
 
     def open(self, context: RunContext) -> None:
         self.context = context

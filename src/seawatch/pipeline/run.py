@@ -230,6 +230,7 @@ class Run:
         self.bag, self.options, self.topic_map = Path(bag), options, topic_map
         config, self.scenario, self.reader = _load(self.bag, config, topic_map)
         self.config = config = with_overrides(config, overrides or {}, "run options")
+        _check_topic_map(config, topic_map)
         self.types = {s.name: s.type for s in config.sensors}
         self.plane = LocalTangentPlane(config.origin.latitude_deg, config.origin.longitude_deg,
                                        config.origin.altitude_m)
@@ -476,6 +477,8 @@ class Run:
         for sink in self.sinks:
             if self.summary is None and sink.needs_summary:
                 self.summary = build_summary(self)
+            if self.summary is not None:  # the files of this run, not what an earlier one left
+                self.summary.outputs = sorted(s.written for s in self.sinks if s.written)
             try:
                 sink.close(self.summary)
             except Exception as exc:  # noqa: BLE001 - the other outputs stay valid
@@ -488,6 +491,17 @@ class Run:
                          process_wall_s=summary.wall_seconds, record=self.report_sink.record,
                          out_dir=self.out_dir, warnings=list(self.source.warnings),
                          truth_times=self.evaluation_sink.evaluation.truth_times)
+
+
+def _check_topic_map(config: SeawatchConfig, topic_map: dict[str, str] | None) -> None:
+    """Every topic mapping names a sensor of the platform (a typo would route nothing)."""
+    from seawatch.config import ConfigError
+
+    names = [s.name for s in config.sensors]
+    for topic, sensor in (topic_map or {}).items():
+        if sensor not in names:
+            raise ConfigError(f"topic map {topic} -> {sensor!r}: the platform has no sensor {sensor!r} "
+                              f"(its sensors: {', '.join(names)})")
 
 
 def _nothing_mapped(config: SeawatchConfig, reader_stats: dict[str, Any]) -> ValueError:

@@ -28,6 +28,7 @@ class _LineFile(Sink):
         assert context.out_dir is not None
         self.handle = (Path(context.out_dir) / self.filename).open(
             "w", encoding=self.encoding, buffering=1, newline="")
+        self.written = self.filename
 
     def close(self, summary: RunSummary | None) -> None:
         self.handle.close()
@@ -75,11 +76,10 @@ class SummarySink(Sink):
         assert context.out_dir is not None
         self.path = Path(context.out_dir) / "summary.json"
         RunSummary(bag=str(context.bag), status="running").write(self.path)
+        self.written = "summary.json"
 
     def close(self, summary: RunSummary | None) -> None:
-        assert summary is not None  # needs_summary
-        folder = self.path.parent
-        summary.outputs = sorted(p.name for p in folder.iterdir() if p.name in OUTPUT_FILES)
+        assert summary is not None  # needs_summary; summary.outputs: what the other sinks wrote
         if "summary.json" not in summary.outputs:
-            summary.outputs.append("summary.json")
+            summary.outputs = sorted([*summary.outputs, "summary.json"])
         summary.write(self.path)

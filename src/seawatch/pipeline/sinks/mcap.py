@@ -42,6 +42,7 @@ class PerceptionMcapSink(Sink):
         radii = MapConfig().safety_radius_m
         self.safety_radius = lambda ob: float(radii.get(safety_class(ob.label), radii["obstacle"]))
         mcap = self.mcap = PerceptionMcap(Path(context.out_dir) / "perception.mcap")
+        self.written = "perception.mcap"
         for s in context.config.sensors:
             if s.type in ("camera", "lidar", "marine_radar", "mmwave_radar"):
                 mount = context.mounts[s.name]

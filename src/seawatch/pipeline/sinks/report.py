@@ -188,6 +188,7 @@ class ReportHtmlSink(Sink):
         t0 = time.perf_counter()
         try:
             write_report(Path(self.context.out_dir) / "report.html", rec)
+            self.written = "report.html"
         except Exception as exc:  # noqa: BLE001 - the run's other outputs stay valid
             self.context.error("report.html", exc, None)
         summary.stage_seconds["output/report.html"] = round(time.perf_counter() - t0, 4)

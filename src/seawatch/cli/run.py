@@ -127,7 +127,7 @@ def _overrides(config: str | None, camera_rate: float | None = None, detect_scal
     return overrides
 
 
-def _topic_map(topic: list[str], remap: list[str] = ()) -> dict[str, str]:
+def _topic_map(topic: list[str], remap: Sequence[str] = ()) -> dict[str, str]:
     """``--topic TOPIC=SENSOR`` and ROS-style ``--remap TOPIC:=SENSOR`` items as one dict (exit 2
     on a malformed one)."""
     topic_map = {}

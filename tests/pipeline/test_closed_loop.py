@@ -28,8 +28,6 @@ def test_run_many_rejects_bad_arguments():
         run_many("regatta", [0])
     with pytest.raises(ValueError, match="perception"):
         run_many("gate", [0], "radar")
-    with pytest.raises(ValueError, match="jobs"):
-        run_many("gate", [0], jobs=0)
 
 
 def test_gnss_error_is_a_bounded_random_walk():

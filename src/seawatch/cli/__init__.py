@@ -7,6 +7,7 @@ One module per command group; all output goes through :mod:`seawatch.cli._format
 * ``eval tracking|pointcloud|horizon|detection|detection-tables``: :mod:`seawatch.cli.eval`;
 * ``calibrate intrinsics|homography``: :mod:`seawatch.cli.calibrate`;
 * ``mission``: :mod:`seawatch.cli.mission`;
+* ``batch``, ``sweep``: :mod:`seawatch.cli.batch` (many runs on Dask distributed);
 * ``config list|show|validate``: :mod:`seawatch.cli.config`; ``version``: here.
 
 Exit codes: 0 success, 1 runtime failure, 2 invalid input (bad config, bad arguments).
@@ -19,7 +20,7 @@ from __future__ import annotations
 import typer
 
 import seawatch
-from seawatch.cli import calibrate, config, mission, run, sim
+from seawatch.cli import batch, calibrate, config, mission, run, sim
 from seawatch.cli import eval as eval_group
 from seawatch.cli._format import console
 
@@ -44,6 +45,8 @@ app.command("convert")(run.convert)
 app.command("version")(version)
 app.command("demo")(run.demo)
 app.command("run")(run.run)
+app.command("batch")(batch.batch)
+app.command("sweep")(batch.sweep)
 app.command("bench")(run.bench)
 app.command("simulate")(sim.simulate)
 app.add_typer(config.config_app, name="config")

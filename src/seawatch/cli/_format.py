@@ -4,6 +4,7 @@
 * :func:`table` / :func:`print_table`: a rich table from rows of dicts;
 * :func:`say`: one plain line on stdout through the shared rich console;
 * :func:`to_json` / :func:`print_json`: the ``--json`` output;
+* :func:`progress_bar`: a rich progress bar on stderr over a count of items;
 * :func:`fail`: the error path -- the message on stderr, then exit 2 (bad input or config)
   or the code given.
 
@@ -15,7 +16,8 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Callable, Collection, Iterable, Mapping, Sequence
+from collections.abc import Callable, Collection, Iterable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any, NoReturn
 
 import typer
@@ -24,8 +26,8 @@ from rich.console import Console
 if TYPE_CHECKING:
     from rich.table import Table
 
-__all__ = ["console", "fail", "finite_or_none", "fmt", "print_json", "print_table", "say", "table",
-           "to_json"]
+__all__ = ["console", "fail", "finite_or_none", "fmt", "print_json", "print_table", "progress_bar", "say",
+           "table", "to_json"]
 
 console = Console()
 
@@ -113,6 +115,29 @@ def to_json(data: Any, *, indent: int | None = None, default: Callable[[Any], An
 def print_json(data: Any, **kwargs: Any) -> None:
     """The ``--json`` output: :func:`to_json` of ``data`` and a newline on stdout."""
     typer.echo(to_json(data, **kwargs))
+
+
+def _no_progress(text: str = "") -> None:
+    """The ``advance`` of a progress bar that is not shown."""
+
+
+@contextmanager
+def progress_bar(total: int, description: str, enabled: bool = True) -> Iterator[Callable[[str], None]]:
+    """A rich bar on stderr over ``total`` items; yields ``advance(text)``, which counts one item
+    and shows ``text`` (the last item done) beside the bar. ``enabled=False``: nothing shown."""
+    if not enabled:
+        yield _no_progress
+        return
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    with Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
+                  TimeElapsedColumn(), TextColumn("{task.fields[last]}"), console=Console(stderr=True)) as bar:
+        task = bar.add_task(description, total=total, last="")
+
+        def advance(text: str = "") -> None:
+            bar.update(task, advance=1, last=text)
+
+        yield advance
 
 
 def fail(message: str, code: int = 2) -> NoReturn:

@@ -1,7 +1,9 @@
 """``seawatch mission``: closed-loop missions in simulation (gate, obstacle-field, circling).
 
-Runs :func:`seawatch.pipeline.closed_loop.run_many` (issue 9); ``--json`` writes the summary
-(figures and one row per seed) so that the tables of ``docs/missions.md`` can be regenerated.
+Runs :func:`seawatch.pipeline.closed_loop.run_many` (issue 9), one seed after the other here, or
+one seed per Dask task with ``--workers N`` (a local cluster) or ``--scheduler tcp://host:port``
+(the same results, seed for seed; ``docs/batch.md``); ``--json`` writes the summary (figures and
+one row per seed) so that the tables of ``docs/missions.md`` can be regenerated.
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ from pathlib import Path
 import typer
 
 from seawatch.cli._format import to_json
+from seawatch.cli.batch import SCHEDULER, engine_client
 
 __all__ = ["mission"]
 
@@ -28,7 +31,9 @@ def mission(
     runs: int = typer.Option(1, "--runs", min=1, help="run this many random layouts (seeds seed..seed+runs-1)"),
     perception: str = typer.Option("truth", "--perception", help="truth (perfect perception) or pipeline"),
     plot: Path | None = typer.Option(None, "--plot", help="bird's-eye PNG of the (first) run"),
-    jobs: int = typer.Option(1, "--jobs", min=1, help="worker processes for --runs (multiprocessing)"),
+    workers: int | None = typer.Option(None, "--workers", min=0, help="run the seeds on a local Dask cluster of "
+                                       "this many processes (default: one after the other here)"),
+    scheduler: str | None = SCHEDULER,
     json_path: Path | None = typer.Option(None, "--json", help="write the summary as JSON here ('-': stdout)"),
 ) -> None:
     """Run a mission in closed loop; print success rate, collisions, violations, clearance, time."""
@@ -46,7 +51,8 @@ def mission(
                        f"collisions={o.collisions}, violations={o.violations}, "
                        f"clearance={o.min_clearance_m:.2f} m, wall={o.wall_s:.1f} s", err=False)
 
-    summary = run_many(name, range(seed, seed + runs), perception, progress, jobs=jobs)
+    with engine_client(scheduler, workers, local_by_default=False) as client:
+        summary = run_many(name, range(seed, seed + runs), perception, progress, client=client)
     line = _summary_line(name, perception, summary)
     if json_path is not None:
         text = to_json(summary_json(summary), indent=1)

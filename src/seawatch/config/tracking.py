@@ -95,13 +95,9 @@ class SensorModelConfig(_SensorModelFields):
     max_range_m: PositiveFloat = Field(1.0e4, description="detections farther away are dropped")
 
 
-class TrackerConfig(StrictModel):
-    """A GNN tracker with a constant-velocity Kalman filter (Stone Soup-style components)."""
+class TrackerSettings(StrictModel):
+    """The settings of :class:`TrackerConfig` that every per-sensor tracker of a run shares."""
 
-    sensors: dict[str, SensorModelConfig] = Field(
-        default_factory=lambda: {"default": SensorModelConfig()},
-        description="measurement model per sensor name; 'default' serves unnamed sensors",
-    )
     process_noise_mps2: PositiveFloat = Field(
         0.5, description="sqrt of the white-acceleration spectral density q, m/s^2/sqrt(Hz)"
     )
@@ -109,7 +105,7 @@ class TrackerConfig(StrictModel):
     confirm_hits: int = Field(3, ge=1, description="M of M-of-N confirmation")
     confirm_window: int = Field(5, ge=1, description="N of M-of-N confirmation (updates)")
     delete_after_misses: int = Field(6, ge=1, description="consecutive missed scans of the sensor")
-    delete_after_s: PositiveFloat = Field(10.0, description="time without any update")
+    delete_after_s: PositiveFloat = Field(8.0, description="time without any update (s)")
     max_position_sigma_m: PositiveFloat = Field(
         60.0, description="delete when sqrt of the largest position variance exceeds this"
     )
@@ -123,6 +119,17 @@ class TrackerConfig(StrictModel):
                 f"({self.confirm_window})"
             )
         return self
+
+
+class TrackerConfig(TrackerSettings):
+    """A GNN tracker with a constant-velocity Kalman filter (Stone Soup-style components): the
+    shared :class:`TrackerSettings` and a measurement model per sensor."""
+
+    sensors: dict[str, SensorModelConfig] = Field(
+        default_factory=lambda: {"default": SensorModelConfig()},
+        description="measurement model per sensor name; 'default' serves unnamed sensors",
+    )
+    delete_after_s: PositiveFloat = Field(10.0, description="time without any update (s)")
 
     def sensor(self, name: str) -> SensorModelConfig:
         if name in self.sensors:
@@ -257,32 +264,6 @@ class SensorTrackingConfig(_SensorModelFields):
         if data["max_range_m"] is None:
             data["max_range_m"] = sensor_max_range_m if sensor_max_range_m is not None else 1.0e4
         return SensorModelConfig(**data)
-
-
-class TrackerSettings(StrictModel):
-    """The settings of :class:`TrackerConfig` that every per-sensor tracker of a run shares."""
-
-    process_noise_mps2: PositiveFloat = Field(
-        0.5, description="sqrt of the white-acceleration spectral density q, m/s^2/sqrt(Hz)"
-    )
-    initial_speed_sigma_mps: PositiveFloat = 5.0
-    confirm_hits: int = Field(3, ge=1, description="M of M-of-N confirmation")
-    confirm_window: int = Field(5, ge=1, description="N of M-of-N confirmation (updates)")
-    delete_after_misses: int = Field(6, ge=1, description="consecutive missed scans of the sensor")
-    delete_after_s: PositiveFloat = Field(8.0, description="time without any update (s)")
-    max_position_sigma_m: PositiveFloat = Field(
-        60.0, description="delete when sqrt of the largest position variance exceeds this"
-    )
-    max_dt_s: PositiveFloat = Field(60.0, description="a larger step is treated as a re-start")
-
-    @model_validator(mode="after")
-    def _window(self):
-        if self.confirm_hits > self.confirm_window:
-            raise ValueError(
-                f"confirm_hits ({self.confirm_hits}) must not exceed confirm_window "
-                f"({self.confirm_window})"
-            )
-        return self
 
 
 #: the measurement kind a sensor of each platform type gives its tracker by default

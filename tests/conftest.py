@@ -10,7 +10,9 @@ import pytest
 
 def rewrite_mcap(src: Path, dst: Path, edit: Callable[[list], list], chunk_size: int = 32 * 1024) -> Path:
     """Copy an MCAP file message by message; ``edit(list of [topic, log_time, data])`` returns
-    the list to write, in file order (small chunks keep a moved message in a later chunk)."""
+    the list to write, in file order (small chunks keep a moved message in a later chunk). An
+    item ``[topic, log_time, data, like]`` of a new topic gets a channel with the schema of the
+    existing topic ``like``."""
     from mcap.reader import make_reader
     from mcap.writer import CompressionType, Writer
 
@@ -31,7 +33,11 @@ def rewrite_mcap(src: Path, dst: Path, edit: Callable[[list], list], chunk_size:
         for topic, (schema, channel) in channels.items():
             sid = writer.register_schema(schema.name, schema.encoding, schema.data)
             ids[topic] = writer.register_channel(topic, channel.message_encoding, sid, dict(channel.metadata))
-        for seq, (topic, log_time, data) in enumerate(items):
+        for seq, (topic, log_time, data, *like) in enumerate(items):
+            if topic not in ids:
+                schema, channel = channels[like[0]]
+                sid = writer.register_schema(schema.name, schema.encoding, schema.data)
+                ids[topic] = writer.register_channel(topic, channel.message_encoding, sid, {})
             writer.add_message(ids[topic], log_time, data, log_time, sequence=seq)
         writer.finish()
     return dst

@@ -146,3 +146,28 @@ def test_a_topic_map_to_an_unknown_sensor_is_an_error_and_remap_is_its_ros_form(
     ok = runner.invoke(app, ["run", str(lidar_bag), "--out", str(tmp_path / "b"), "--no-workers", "--quiet",
                              "--no-report", "--no-mcap", "--remap", "/lidar/points:=lidar"])
     assert ok.exit_code == 0, ok.output
+
+
+def test_a_second_gnss_topic_no_sensor_names_is_counted_and_never_drives_the_own_ship(lidar_bag, tmp_path, rewrite):
+    """A NavSatFix topic 1.1 km away that the config does not name: unrouted, and the run is
+    the same as without it (it used to be routed by its message type and move the own ship)."""
+    from seawatch.io.rosmsgs import typestore
+    from seawatch.pipeline import process_bag
+
+    store = typestore()
+
+    def second_fix(items):
+        out = []
+        for it in items:
+            out.append(it)
+            if it[0] == "/gnss/fix":
+                msg = store.deserialize_cdr(it[2], "sensor_msgs/msg/NavSatFix")
+                msg.latitude += 0.01
+                out.append(["/gnss2/fix", it[1], store.serialize_cdr(msg, "sensor_msgs/msg/NavSatFix"), "/gnss/fix"])
+        return out
+
+    bag = rewrite(lidar_bag, tmp_path / "two-fixes.mcap", second_fix)
+    with_second = process_bag(bag, tmp_path / "a", **LEAN).summary
+    alone = process_bag(lidar_bag, tmp_path / "b", **LEAN).summary
+    assert with_second.unrouted_messages == {"/gnss2/fix": alone.messages["gnss"]}
+    assert (tmp_path / "a" / "obstacles.jsonl").read_bytes() == (tmp_path / "b" / "obstacles.jsonl").read_bytes()

@@ -8,17 +8,19 @@ from pathlib import Path
 import pytest
 
 
-def rewrite_mcap(src: Path, dst: Path, edit: Callable[[list], list], chunk_size: int = 32 * 1024) -> Path:
+def rewrite_mcap(src: Path, dst: Path, edit: Callable[[list], list], chunk_size: int = 32 * 1024,
+                 keep_metadata: bool = True) -> Path:
     """Copy an MCAP file message by message; ``edit(list of [topic, log_time, data])`` returns
     the list to write, in file order (small chunks keep a moved message in a later chunk). An
     item ``[topic, log_time, data, like]`` of a new topic gets a channel with the schema of the
-    existing topic ``like``."""
+    existing topic ``like``. ``keep_metadata=False`` drops the metadata records (where seawatch
+    embeds its config and scenario), as in a recording seawatch did not make."""
     from mcap.reader import make_reader
     from mcap.writer import CompressionType, Writer
 
     with open(src, "rb") as f:
         reader = make_reader(f)
-        metadata = [(m.name, dict(m.metadata)) for m in reader.iter_metadata()]
+        metadata = [(m.name, dict(m.metadata)) for m in reader.iter_metadata()] if keep_metadata else []
         items, channels = [], {}
         for schema, channel, message in reader.iter_messages(log_time_order=False):
             channels[channel.topic] = (schema, channel)

@@ -171,3 +171,65 @@ def test_a_second_gnss_topic_no_sensor_names_is_counted_and_never_drives_the_own
     alone = process_bag(lidar_bag, tmp_path / "b", **LEAN).summary
     assert with_second.unrouted_messages == {"/gnss2/fix": alone.messages["gnss"]}
     assert (tmp_path / "a" / "obstacles.jsonl").read_bytes() == (tmp_path / "b" / "obstacles.jsonl").read_bytes()
+
+
+def _elsewhere(lidar_bag, tmp_path, rewrite, name, origin=None):
+    """The recording as one seawatch did not make (no embedded config, scenario or truth), its
+    GNSS fixes moved to ``origin`` (latitude, longitude) keeping the local geometry."""
+    from seawatch.config import load_config
+    from seawatch.geometry.geodesy import LocalTangentPlane
+    from seawatch.io.rosmsgs import typestore
+
+    store = typestore()
+    home = load_config("simulated").origin
+    old = LocalTangentPlane(home.latitude_deg, home.longitude_deg, home.altitude_m)
+    new = LocalTangentPlane(*origin, 0.0) if origin is not None else None
+
+    def edit(items):
+        out = []
+        for it in items:
+            if it[0].startswith(("/sim/", "/truth/")):
+                continue
+            if it[0] == "/gnss/fix" and new is not None:
+                msg = store.deserialize_cdr(it[2], "sensor_msgs/msg/NavSatFix")
+                e, n, u = old.geodetic_to_enu(msg.latitude, msg.longitude, msg.altitude)
+                msg.latitude, msg.longitude, msg.altitude = (float(v) for v in new.enu_to_geodetic(e, n, u))
+                it[2] = store.serialize_cdr(msg, "sensor_msgs/msg/NavSatFix")
+            out.append(it)
+        return out
+
+    return rewrite(lidar_bag, tmp_path / name, edit, keep_metadata=False)
+
+
+def test_the_recording_sets_the_frame_its_first_fix_anywhere_on_earth(lidar_bag, tmp_path, rewrite):
+    """The same scene recorded near Trondheim and (its fixes moved) near Sydney, run with the
+    unedited ``simulated`` preset (origin near Trondheim): each run's frame is anchored at its own
+    first fix, the local positions agree, and the Sydney run reports Sydney latitudes."""
+    import json
+
+    from seawatch.config import load_config
+    from seawatch.geometry.geodesy import LocalTangentPlane
+    from seawatch.pipeline import process_bag
+
+    config = load_config("simulated")
+    here = _elsewhere(lidar_bag, tmp_path, rewrite, "here.mcap")
+    sydney = _elsewhere(lidar_bag, tmp_path, rewrite, "sydney.mcap", origin=(-33.8568, 151.2153))
+    a = process_bag(here, tmp_path / "a", config, **LEAN).summary
+    b = process_bag(sydney, tmp_path / "b", config, **LEAN).summary
+    assert a.local_origin["source"] == b.local_origin["source"] == "first GNSS fix"
+    assert abs(b.local_origin["latitude_deg"] + 33.8568) < 0.01 and abs(b.local_origin["longitude_deg"] - 151.2153) < 0.01
+    plane_b = LocalTangentPlane(b.local_origin["latitude_deg"], b.local_origin["longitude_deg"],
+                                b.local_origin["altitude_m"])
+    last_a = json.loads((tmp_path / "a" / "obstacles.jsonl").read_text().splitlines()[-1])
+    last_b = json.loads((tmp_path / "b" / "obstacles.jsonl").read_text().splitlines()[-1])
+    assert len(last_a["obstacles"]) == len(last_b["obstacles"]) > 0
+    for oa, ob in zip(last_a["obstacles"], last_b["obstacles"], strict=True):
+        assert np.allclose(oa["position"][:2], ob["position"][:2], atol=0.05)  # the local frames agree
+        lat, lon, _ = plane_b.enu_to_geodetic(*oa["position"])  # where A's obstacle is, near Sydney
+        e, n, _ = plane_b.geodetic_to_enu(ob["latitude_deg"], ob["longitude_deg"], 0.0)
+        assert np.hypot(e - oa["position"][0], n - oa["position"][1]) < 2.0
+        assert abs(ob["latitude_deg"] - lat) < 2e-5
+    # anchored at the config's origin instead, the run says how far off that is
+    c = process_bag(sydney, None, config, overrides={"pipeline.local_origin": "config"}, **LEAN).summary
+    assert c.local_origin["source"] == "config"
+    assert any("km from the config's origin" in w for w in c.warnings)

@@ -66,6 +66,10 @@ def _run_summary_lines(result) -> Iterator[str]:
         yield (f"camera {name}: {cam.frames} frames, {cam.processed} processed at {cam.rate_hz:g} Hz (detect "
                f"scale {cam.detect_scale:g}), {sum(cam.skipped.values())} skipped by the quality gate, "
                f"{sum(cam.degraded.values())} without horizon, {cam.boxes} boxes")
+    origin = s.local_origin
+    if origin:
+        yield (f"local frame (map): anchored at the {origin['source']}, {origin['latitude_deg']:.6f} N "
+               f"{origin['longitude_deg']:.6f} E")
     for entry in s.degraded_sensors:
         yield f"[yellow]degraded:[/yellow] {entry.sensor}: {entry.reason}"
     late, dup = sum(s.late_messages.values()), sum(s.duplicate_messages.values())

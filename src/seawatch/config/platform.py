@@ -240,6 +240,12 @@ class PipelineConfig(StrictModel):
     on_stage_error: Literal["skip", "raise"] = Field(
         "skip", description="skip: count the error and drop the message; raise: stop the run"
     )
+    local_origin: Literal["first_fix", "config"] = Field(
+        "first_fix",
+        description="where a run's local ENU frame (map) is anchored on a real recording: its first "
+        "valid GNSS fix, or the config's origin (a warning names the distance when the first fix "
+        "is more than 10 km from it); a simulated recording always uses its scenario's frame",
+    )
     chains: dict[str, str] = Field(
         default_factory=dict,
         description="sensor name -> registered chain name (default: the chain of the sensor's "

@@ -37,7 +37,7 @@ class RunContext:
     bag: Path
     out_dir: Path | None
     config: SeawatchConfig
-    plane: LocalTangentPlane
+    plane: LocalTangentPlane | None  # None until the first GNSS fix anchors the frame
     mounts: dict[str, RigidTransform]
     land: list[np.ndarray] = field(default_factory=list)
     duration_s: float | None = None

@@ -116,6 +116,7 @@ def build_summary(run: Run) -> RunSummary:
             camera_latency_s=camera_settings.latency_s, camera_worker=run.camera_mode, reader=run.reader_mode,
             detect_scale=camera_settings.detect_scale, horizon_method=camera_settings.horizon_method,
             reflection_removal=camera_settings.reflection_removal, execution=run.execution),
-        warnings=list(source.warnings)[:50],
+        local_origin=dict(run.local_origin),
+        warnings=[*run.origin_warnings, *list(source.warnings)[:50]],
         not_yet=[*run.not_yet, _NOT_YET],
     )

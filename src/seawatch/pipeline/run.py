@@ -64,6 +64,8 @@ class RunError(RuntimeError):
 class _Terminated(KeyboardInterrupt):
     """SIGTERM, turned into the same clean stop as SIGINT."""
 
+#: a configured origin farther than this from the recording's first fix is warned about (m)
+ORIGIN_WARNING_M = 10_000.0
 #: a sensor silent for longer than this many periods (plus one second) is degraded
 SILENT_PERIODS = 5
 #: a camera is degraded when more than this fraction of its processed frames give no detections
@@ -232,8 +234,12 @@ class Run:
         self.config = config = with_overrides(config, overrides or {}, "run options")
         _check_topic_map(config, topic_map)
         self.types = {s.name: s.type for s in config.sensors}
-        self.plane = LocalTangentPlane(config.origin.latitude_deg, config.origin.longitude_deg,
-                                       config.origin.altitude_m)
+        self.origin_warnings: list[str] = []
+        self.plane: LocalTangentPlane | None = None
+        self.local_origin: dict[str, Any] = {}
+        if self.scenario is not None or config.pipeline.local_origin == "config":
+            source = "simulated scenario" if self.scenario is not None else "config"
+            self._anchor(config.origin.latitude_deg, config.origin.longitude_deg, config.origin.altitude_m, source)
         self.mounts = {s.name: mount_transform(s) for s in config.sensors}
         self.land = [np.asarray(a.polygon, float) for a in self.scenario.land] if self.scenario else []
         self.timer = StageTimer()
@@ -242,8 +248,9 @@ class Run:
         self.reader_mode, reader_why = (self.camera_mode, camera_why) if options.reader == options.camera_worker \
             else execution_mode(options.reader)
         self.execution = f"reader {self.reader_mode} ({reader_why}); camera {self.camera_mode} ({camera_why})"
-        self.chains = build_chains(config, ChainContext(
-            config, self.plane, self.land, self.camera_mode, self.timer, self._error, self._want_sample))
+        self.chain_context = ChainContext(config, self.plane, self.land, self.camera_mode, self.timer, self._error,
+                                          self._want_sample)
+        self.chains = build_chains(config, self.chain_context)
         self._trackers()
         self.pose = PoseState()
         self.first_stamp: int | None = None
@@ -334,8 +341,8 @@ class Run:
         self.setup_s = time.perf_counter() - self.wall_start
         self.cpu_start = (time.process_time(), resource.getrusage(resource.RUSAGE_CHILDREN))
         total = float(self.scenario.duration_s) if self.scenario is not None else None
-        context = RunContext(self.bag, self.out_dir, self.config, self.plane, self.mounts, self.land, total,
-                             self._error, self.timer)
+        context = self.run_context = RunContext(self.bag, self.out_dir, self.config, self.plane, self.mounts,
+                                                self.land, total, self._error, self.timer)
         if self.out_dir is not None:
             self.out_dir.mkdir(parents=True, exist_ok=True)
         for sink in self.sinks:
@@ -413,8 +420,26 @@ class Run:
                 self.detections[sensor] += len(out.scan)
                 self.timer.call(f"{sensor}/tracking", self.trackers[sensor].update, out.scan)
 
+    def _anchor(self, latitude_deg: float, longitude_deg: float, altitude_m: float, source: str) -> LocalTangentPlane:
+        plane = self.plane = LocalTangentPlane(latitude_deg, longitude_deg, altitude_m)
+        self.local_origin = {"source": source, "latitude_deg": latitude_deg, "longitude_deg": longitude_deg,
+                             "altitude_m": altitude_m}
+        for context in (getattr(self, "chain_context", None), getattr(self, "run_context", None)):
+            if context is not None:
+                context.plane = plane
+        return plane
+
     def _nav(self, nav: NavState) -> None:
-        self.pose = PoseState(nav, pose_from_nav(nav, self.plane))
+        plane = self.plane
+        if plane is None:  # the recording sets the frame: its first valid fix
+            plane = self._anchor(nav.latitude_deg, nav.longitude_deg, nav.altitude_m, "first GNSS fix")
+        elif self.local_origin.get("source") == "config" and not self.origin_warnings:
+            e, n, _ = plane.geodetic_to_enu(nav.latitude_deg, nav.longitude_deg, nav.altitude_m)
+            if math.hypot(float(e), float(n)) > ORIGIN_WARNING_M:
+                self.origin_warnings.append(
+                    f"the first GNSS fix is {math.hypot(float(e), float(n)) / 1e3:.0f} km from the config's origin "
+                    "(pipeline.local_origin: config); positions are reported in a frame anchored there")
+        self.pose = PoseState(nav, pose_from_nav(nav, plane))
         self._emit(NavEvent(nav, self.pose.pose))
 
     def _truth(self, message: Any) -> None:
@@ -460,7 +485,7 @@ class Run:
             try:
                 obstacles = self.fusion.to_obstacles(stamp)
                 if self.wants_reports:
-                    report = obstacle_report(obstacles, stamp, "map", self.plane,
+                    report = obstacle_report(obstacles, stamp, "map", self.plane,  # set by the first fix
                                              ownship_position=self.pose.pose.translation,
                                              ownship_velocity=nav.velocity_enu)
                     self.reports += 1

@@ -108,6 +108,9 @@ class RunSummary(_Record):
     scores: dict[str, dict[str, Any]] = Field(default_factory=dict)
     evaluation: dict[str, list[dict[str, Any]]] = Field(default_factory=dict)
     options: RunOptionsRecord | None = None
+    local_origin: dict[str, Any] = Field(
+        default_factory=dict, description="the local ENU frame: source (first GNSS fix, config, "
+        "simulated scenario) and its latitude_deg, longitude_deg, altitude_m")
     warnings: list[str] = Field(default_factory=list)
     not_yet: list[str] = Field(default_factory=list)
     outputs: list[str] = Field(default_factory=list)

@@ -2,7 +2,7 @@
 
 One module per command group; all output goes through :mod:`seawatch.cli._format`:
 
-* ``run``, ``convert``, ``demo``, ``bench``: :mod:`seawatch.cli.run`;
+* ``run``, ``inspect``, ``convert``, ``demo``, ``bench``: :mod:`seawatch.cli.run`;
 * ``simulate``: :mod:`seawatch.cli.sim`;
 * ``eval tracking|pointcloud|horizon|detection|detection-tables``: :mod:`seawatch.cli.eval`;
 * ``calibrate intrinsics|homography``: :mod:`seawatch.cli.calibrate`;
@@ -45,6 +45,7 @@ app.command("convert")(run.convert)
 app.command("version")(version)
 app.command("demo")(run.demo)
 app.command("run")(run.run)
+app.command("inspect")(run.inspect)
 app.command("batch")(batch.batch)
 app.command("sweep")(batch.sweep)
 app.command("bench")(run.bench)

@@ -13,9 +13,9 @@ from pathlib import Path
 
 import typer
 
-from seawatch.cli._format import console, fail, fmt, say, table
+from seawatch.cli._format import console, fail, fmt, print_json, say, table
 
-__all__ = ["bench", "convert", "demo", "run"]
+__all__ = ["bench", "convert", "demo", "inspect", "run"]
 
 _CAMERA_RATE = typer.Option(None, "--camera-rate", help="camera frames processed per second of recording (0 = all; "
                             "processing.camera.rate_hz, default 2)")
@@ -218,6 +218,48 @@ def run(
     if result.summary.interrupted_by is not None:  # every output was finished; say it was cut short
         say(f"[yellow]interrupted by {result.summary.interrupted_by}[/yellow]")
         raise typer.Exit(143 if result.summary.interrupted_by == "SIGTERM" else 130)
+
+
+def inspect(
+    input_bag: Path = typer.Argument(..., help="ROS 2 bag (MCAP file, rosbag2 folder) or ROS 1 .bag"),
+    config: str | None = typer.Option(None, "--config", help="platform config (default: the one the bag embeds)"),
+    topic: list[str] = typer.Option([], "--topic", help="TOPIC=SENSOR mapping, as for run (repeatable)"),
+    remap: list[str] = typer.Option([], "--remap", help="TOPIC:=SENSOR mapping, as for run (repeatable)"),
+    as_json: bool = typer.Option(False, "--json", help="one JSON document on stdout"),
+) -> None:
+    """List a recording's topics, types, rates, frames and time span, and which sensor each feeds."""
+    from seawatch.config import ConfigError, load_config
+    from seawatch.io.bag import BagError, BagReader
+    from seawatch.io.bag.inspect import inspect_bag
+
+    if not input_bag.exists():
+        fail(f"{input_bag}: no such bag")
+    try:
+        cfg = load_config(config) if config is not None else None
+        if cfg is None:
+            _, cfg = BagReader(input_bag).read_embedded()
+        found = inspect_bag(input_bag, cfg, _topic_map(topic, remap) or None)
+    except ConfigError as exc:
+        fail(f"invalid config\n{exc}")
+    except (BagError, ValueError) as exc:
+        fail(str(exc))
+    missing = found.unmapped_sensors(cfg) if cfg is not None else []
+    if as_json:
+        print_json({**found.as_dict(), "config": None if cfg is None else cfg.platform.name,
+                    "sensors_without_topic": missing})
+        return
+    rows = [{"topic": t.topic, "type": t.msgtype, "messages": str(t.count), "rate Hz": fmt(t.rate_hz, ".2f"),
+             "frame": t.frame_id or "", "feeds": f"{t.sensor or ''} ({t.use})" if t.use else "ignored"}
+            for t in found.topics]
+    columns = ("topic", "type", "messages", "rate Hz", "frame", "feeds")
+    console.print(table(rows, columns, title=f"{input_bag.name}: {found.span_s:.1f} s", right=("messages", "rate Hz")))
+    say(f"config: {cfg.platform.name if cfg is not None else 'none (pass --config)'}; embedded: "
+        f"{', '.join(found.embedded) or 'nothing (not recorded by seawatch simulate)'}")
+    if missing:
+        say(f"[yellow]sensors of the config without a topic:[/yellow] {', '.join(missing)} "
+            "(map them with --topic TOPIC=SENSOR or --remap TOPIC:=SENSOR)")
+    if found.stats.get("truncated") or found.stats.get("corrupt"):
+        say(f"damage: truncated={found.stats.get('truncated')}, corrupt records={found.stats.get('corrupt')}")
 
 
 def convert(

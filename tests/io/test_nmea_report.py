@@ -5,6 +5,7 @@ import socket
 
 import numpy as np
 import pynmea2
+import pytest
 
 from seawatch.geometry.geodesy import LocalTangentPlane
 from seawatch.io.nmea import nmea_checksum, tll_sentence, ttm_sentence
@@ -178,3 +179,14 @@ def test_report_of_no_obstacles_and_without_a_plane():
     assert rep["ownship"] is None and ob["latitude_deg"] is None and ob["longitude_deg"] is None
     assert ob["range_m"] == 100.0 and ob["tcpa_s"] == 50.0 and ob["cpa_m"] == 0.0
     assert len(report_nmea(rep)) == 1  # TTM only: no lat/lon for a TLL
+
+
+@pytest.mark.parametrize(("lat", "lon", "lat_text", "lon_text"), [
+    (10.99999999, -179.999999999, "1100.0000", "18000.0000"),   # would print 60.0000 minutes
+    (63.4389029083, 10.39908278, "6326.3342", "01023.9450"),
+    (-0.00000001, 0.5, "0000.0000", "00030.0000"),
+])
+def test_tll_minutes_round_as_a_whole(lat, lon, lat_text, lon_text):
+    t = pynmea2.parse(tll_sentence(7, lat, lon, STAMP, "boat"), check=True)
+    assert (t.lat, t.lon) == (lat_text, lon_text)
+    assert float(t.lat[2:]) < 60 and float(t.lon[3:]) < 60

@@ -73,15 +73,20 @@ def ttm_sentence(
     return pynmea2.TTM(talker, "TTM", fields).render()
 
 
+def _degrees_minutes(value_deg: float, degree_digits: int) -> str:
+    """``DDMM.MMMM`` (or ``DDDMM.MMMM``) of ``|value_deg|``, rounded as a whole: 10.99999999
+    degrees is ``1100.0000``, never ``1059.60000`` or ``10 60.0000`` (minutes always below 60)."""
+    ten_thousandths = round(abs(value_deg) * 60.0 * 10_000)
+    degrees, rest = divmod(ten_thousandths, 60 * 10_000)
+    minutes, fraction = divmod(rest, 10_000)
+    return f"{degrees:0{degree_digits}d}{minutes:02d}.{fraction:04d}"
+
+
 def _lat_lon(lat_deg: float, lon_deg: float):
-    lat_d = int(abs(lat_deg))
-    lat_m = (abs(lat_deg) - lat_d) * 60.0
-    lon_d = int(abs(lon_deg))
-    lon_m = (abs(lon_deg) - lon_d) * 60.0
     return (
-        f"{lat_d:02d}{lat_m:07.4f}",
+        _degrees_minutes(lat_deg, 2),
         "N" if lat_deg >= 0 else "S",
-        f"{lon_d:03d}{lon_m:07.4f}",
+        _degrees_minutes(lon_deg, 3),
         "E" if lon_deg >= 0 else "W",
     )
 

@@ -77,6 +77,11 @@ def test_intact_run_writes_every_output_and_scores_each_stage(intact_run):
 
     for r in reports:  # every line follows the shipped schema
         ObstacleReport.model_validate(r)
+    numbers: dict[int, int] = {}
+    for r in reports:  # an obstacle keeps its NMEA target number while it is reported
+        for ob in r["obstacles"]:
+            assert 0 <= ob["nmea_target"] <= 99
+            assert numbers.setdefault(ob["id"], ob["nmea_target"]) == ob["nmea_target"]
     # the camera chain ran at 2 Hz of the 15 Hz stream, found objects and fed its tracker
     cam = s["camera"]["front"]
     assert cam["frames"] == 45 and cam["processed"] == 6 and cam["before_nav"] == 1

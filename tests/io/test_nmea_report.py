@@ -190,3 +190,27 @@ def test_tll_minutes_round_as_a_whole(lat, lon, lat_text, lon_text):
     t = pynmea2.parse(tll_sentence(7, lat, lon, STAMP, "boat"), check=True)
     assert (t.lat, t.lon) == (lat_text, lon_text)
     assert float(t.lat[2:]) < 60 and float(t.lon[3:]) < 60
+
+
+def test_target_numbers_stay_put_are_reused_only_when_gone_and_never_overflow():
+    from seawatch.io.nmea import TargetNumbers
+
+    numbers = TargetNumbers()
+    assert numbers.update([5, 9]) == ({5: 0, 9: 1}, [])
+    assert numbers.update([9, 12]) == ({9: 1, 12: 0}, [(5, 0)])  # 5 is gone: its 0 goes to the newcomer
+    first, _ = numbers.update(list(range(100, 202)))  # 102 obstacles at once
+    assert sorted(n for n in first.values() if n is not None) == list(range(100))
+    assert sum(n is None for n in first.values()) == 2 and numbers.overflow == 2
+    with pytest.raises(ValueError, match="0-99"):
+        ttm_sentence(100, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, STAMP)
+
+
+def test_a_lost_target_gets_one_ttm_with_status_l():
+    plane = LocalTangentPlane(63.4389, 10.399)
+    ob = _obstacle()  # id 7, 100 m east
+    first = obstacle_report([ob], STAMP, "map", plane, target_numbers={7: 42})
+    gone = obstacle_report([], STAMP + 10**8, "map", plane, target_numbers={}, lost=[(7, 42)])
+    sentences = [pynmea2.parse(s, check=True) for s in report_nmea(gone, {7: first["obstacles"][0]})]
+    assert [(s.sentence_type, s.target_number, s.status) for s in sentences] == [("TTM", 42, "L")]
+    assert float(sentences[0].distance) == pytest.approx(100 / 1852, abs=1e-3)
+    assert report_nmea(gone) == []  # without the last state there is nothing to say

@@ -15,7 +15,7 @@ import math
 
 import pynmea2
 
-__all__ = ["METRES_PER_NM", "tll_sentence", "ttm_sentence", "utc_hhmmss", "nmea_checksum"]
+__all__ = ["METRES_PER_NM", "TargetNumbers", "tll_sentence", "ttm_sentence", "utc_hhmmss", "nmea_checksum"]
 
 METRES_PER_NM = 1852.0
 MPS_PER_KNOT = METRES_PER_NM / 3600.0
@@ -50,9 +50,17 @@ def ttm_sentence(
     stamp_ns: int,
     name: str = "",
     talker: str = "RA",
+    status: str = "T",
 ) -> str:
-    """One TTM sentence; bearing and course are clockwise from true north (radians)."""
-    number = int(target_number) % 100  # TTM target numbers have two digits
+    """One TTM sentence; bearing and course are clockwise from true north (radians).
+
+    ``target_number``: 0-99 (:class:`TargetNumbers` hands them out); ``status``: ``T`` tracked,
+    ``Q`` being acquired, ``L`` lost."""
+    number = int(target_number)
+    if not 0 <= number <= 99:
+        raise ValueError(f"TTM target number must be 0-99, got {number}")
+    if status not in ("T", "Q", "L"):
+        raise ValueError(f"TTM target status must be T, Q or L, got {status!r}")
     fields = (
         f"{number:02d}",
         f"{distance_m / METRES_PER_NM:.3f}",
@@ -65,12 +73,42 @@ def ttm_sentence(
         f"{tcpa_s / 60.0:.2f}",
         "N",
         name[:16].replace(",", " ").replace("*", " "),
-        "T",
+        status,
         "",
         utc_hhmmss(stamp_ns),
         "A",
     )
     return pynmea2.TTM(talker, "TTM", fields).render()
+
+
+class TargetNumbers:
+    """NMEA target numbers (0-99) for obstacle ids, stable while an obstacle is reported.
+
+    A new obstacle takes the lowest free number; an obstacle that leaves the report frees its
+    number (and is returned as lost once, for a TTM with status ``L``). With more than 100
+    obstacles at once the newest get no number (``None``; counted in ``overflow``), so a
+    number never names two live obstacles.
+    """
+
+    def __init__(self) -> None:
+        self.numbers: dict[int, int] = {}
+        self.overflow = 0
+
+    def update(self, ids: list[int]) -> tuple[dict[int, int | None], list[tuple[int, int]]]:
+        """``(id -> number or None, [(lost id, its number)])`` for the obstacles of one report."""
+        live = set(ids)
+        lost = [(i, n) for i, n in self.numbers.items() if i not in live]
+        for i, _ in lost:
+            del self.numbers[i]
+        free = sorted(set(range(100)) - set(self.numbers.values()), reverse=True)
+        out: dict[int, int | None] = {}
+        for i in ids:
+            if i not in self.numbers and free:
+                self.numbers[i] = free.pop()
+            elif i not in self.numbers:
+                self.overflow += 1
+            out[i] = self.numbers.get(i)
+        return out, lost
 
 
 def _degrees_minutes(value_deg: float, degree_digits: int) -> str:
@@ -95,8 +133,10 @@ def tll_sentence(
     target_number: int, lat_deg: float, lon_deg: float, stamp_ns: int, name: str = "", talker: str = "RA"
 ) -> str:
     lat, ns, lon, ew = _lat_lon(lat_deg, lon_deg)
+    if not 0 <= int(target_number) <= 99:
+        raise ValueError(f"TLL target number must be 0-99, got {target_number}")
     fields = (
-        f"{int(target_number) % 100:02d}",
+        f"{int(target_number):02d}",
         lat,
         ns,
         lon,

@@ -27,12 +27,12 @@ from __future__ import annotations
 import json
 import math
 import socket
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
 from seawatch.geometry.geodesy import LocalTangentPlane, yaw_enu_to_bearing
-from seawatch.io.nmea import tll_sentence, ttm_sentence
+from seawatch.io.nmea import TargetNumbers, tll_sentence, ttm_sentence
 from seawatch.types import Obstacle
 
 __all__ = [
@@ -88,14 +88,23 @@ def obstacle_report(
     plane: LocalTangentPlane | None = None,
     ownship_position=(0.0, 0.0, 0.0),
     ownship_velocity=(0.0, 0.0, 0.0),
+    target_numbers: Mapping[int, int | None] | None = None,
+    lost: Sequence[tuple[int, int]] = (),
 ) -> dict:
     """The report dict (schema above); ``plane`` converts ENU positions to lat/lon.
+
+    ``target_numbers``: obstacle id -> NMEA target number (:class:`~seawatch.io.nmea.TargetNumbers`,
+    kept by the caller so numbers stay put from report to report; default: numbered within this
+    report); ``lost``: ``(id, number)`` of the obstacles gone since the last report.
 
     Vectorised over the obstacles (one PROJ call for all positions, NumPy for CPA, bearings
     and speeds) with the same floating-point operations as the per-obstacle formulas, so the
     numbers are bit-identical to the scalar CPA formula and ``plane.enu_to_geodetic`` per
     obstacle (tested).
     """
+    if target_numbers is None:
+        target_numbers = TargetNumbers().update([ob.obstacle_id for ob in obstacles])[0]
+    numbers = target_numbers
     own = np.asarray(ownship_position, dtype=np.float64)
     own_v = np.asarray(ownship_velocity, dtype=np.float64)
     obstacles = list(obstacles)
@@ -149,6 +158,7 @@ def obstacle_report(
                 "cpa_m": cpa_l[i],
                 "tcpa_s": tcpa_l[i],
                 "source_tracks": dict(ob.source_tracks),
+                "nmea_target": numbers.get(ob.obstacle_id),
             }
         )
     return {
@@ -158,6 +168,7 @@ def obstacle_report(
         "frame_id": frame_id,
         "ownship": ownship,
         "obstacles": items,
+        "lost": [{"id": int(i), "nmea_target": int(n)} for i, n in lost],
     }
 
 
@@ -165,28 +176,31 @@ def report_json(report: dict) -> bytes:
     return json.dumps(report, separators=(",", ":"), allow_nan=False).encode("utf-8")
 
 
-def report_nmea(report: dict) -> list[str]:
-    """TTM for every obstacle, and TLL for those with a latitude/longitude."""
+def report_nmea(report: dict, previous: Mapping[int, dict] | None = None) -> list[str]:
+    """TTM (status ``T``) for every obstacle with a target number, TLL for those with a
+    latitude/longitude, and a last TTM with status ``L`` for each lost target whose previous
+    state is in ``previous`` (obstacle id -> its entry of the last report)."""
     out = []
     for ob in report["obstacles"]:
-        out.append(
-            ttm_sentence(
-                ob["id"],
-                ob["range_m"],
-                ob["bearing_rad"],
-                ob["speed_over_ground_mps"],
-                ob["course_over_ground_rad"],
-                ob["cpa_m"],
-                ob["tcpa_s"],
-                report["stamp_ns"],
-                name=ob["label"],
-            )
-        )
+        number = ob.get("nmea_target")
+        if number is None:  # more than 100 obstacles at once: it has no number to be sent with
+            continue
+        out.append(_ttm(ob, number, report["stamp_ns"], "T"))
         if ob["latitude_deg"] is not None and ob["longitude_deg"] is not None:
             out.append(
-                tll_sentence(ob["id"], ob["latitude_deg"], ob["longitude_deg"], report["stamp_ns"], ob["label"])
+                tll_sentence(number, ob["latitude_deg"], ob["longitude_deg"], report["stamp_ns"], ob["label"])
             )
+    for gone in report.get("lost", []):
+        last = (previous or {}).get(gone["id"])
+        if last is not None:
+            out.append(_ttm(last, gone["nmea_target"], report["stamp_ns"], "L"))
     return out
+
+
+def _ttm(ob: dict, number: int, stamp_ns: int, status: str) -> str:
+    return ttm_sentence(number, ob["range_m"], ob["bearing_rad"], ob["speed_over_ground_mps"],
+                        ob["course_over_ground_rad"], ob["cpa_m"], ob["tcpa_s"], stamp_ns, name=ob["label"],
+                        status=status)
 
 
 class UdpReportSender:

@@ -12,7 +12,7 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-__all__ = ["OBSTACLE_REPORT_SCHEMA", "ObstacleReport", "Ownship", "ReportedObstacle"]
+__all__ = ["OBSTACLE_REPORT_SCHEMA", "LostTarget", "ObstacleReport", "Ownship", "ReportedObstacle"]
 
 
 class _Record(BaseModel):
@@ -50,6 +50,16 @@ class ReportedObstacle(_Record):
     cpa_m: float = Field(description="closest point of approach, straight-line motion of both (m)")
     tcpa_s: float = Field(ge=0, description="time to CPA (s); 0 for a receding target")
     source_tracks: dict[str, int] = Field(description="sensor -> that sensor's track id")
+    nmea_target: int | None = Field(
+        None, ge=0, le=99, description="its NMEA TTM/TLL target number, stable while it is reported "
+        "(null: more than 100 obstacles at once)")
+
+
+class LostTarget(_Record):
+    """An obstacle of the previous report that is gone (its number is free again)."""
+
+    id: int
+    nmea_target: int = Field(ge=0, le=99)
 
 
 class ObstacleReport(_Record):
@@ -61,6 +71,7 @@ class ObstacleReport(_Record):
     frame_id: str
     ownship: Ownship | None
     obstacles: list[ReportedObstacle]
+    lost: list[LostTarget] = Field(default_factory=list, description="obstacles gone since the last report")
 
 
 OBSTACLE_REPORT_SCHEMA = ObstacleReport.model_json_schema(by_alias=True)

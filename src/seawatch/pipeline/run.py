@@ -259,6 +259,9 @@ class Run:
         self.period_ns = int(round(1e9 / config.tracking.fusion_rate_hz))
         self.fused_now: list = []
         self.reports = 0
+        from seawatch.io.nmea import TargetNumbers
+
+        self.target_numbers = TargetNumbers()  # NMEA numbers stay put while an obstacle is reported
         self.detections = dict.fromkeys(self.chains, 0)
         self.interrupted: str | None = None  # SIGINT / SIGTERM
         self.failure: BaseException | None = None
@@ -485,9 +488,10 @@ class Run:
             try:
                 obstacles = self.fusion.to_obstacles(stamp)
                 if self.wants_reports:
+                    numbers, lost = self.target_numbers.update([ob.obstacle_id for ob in obstacles])
                     report = obstacle_report(obstacles, stamp, "map", self.plane,  # set by the first fix
                                              ownship_position=self.pose.pose.translation,
-                                             ownship_velocity=nav.velocity_enu)
+                                             ownship_velocity=nav.velocity_enu, target_numbers=numbers, lost=lost)
                     self.reports += 1
             except Exception as exc:  # noqa: BLE001
                 self._error("report", exc, stamp)

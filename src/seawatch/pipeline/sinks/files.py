@@ -54,12 +54,17 @@ class NmeaSink(_LineFile):
     filename = "nmea.txt"
     encoding = "ascii"
 
+    def open(self, context: RunContext) -> None:
+        super().open(context)
+        self.previous: dict[int, dict] = {}  # the last report's obstacles, for the TTM of a lost one
+
     def on_tick(self, event: TickEvent) -> None:
         from seawatch.io.report import report_nmea
 
         if event.report is not None:
-            for sentence in report_nmea(event.report):
+            for sentence in report_nmea(event.report, self.previous):
                 self.handle.write(sentence + "\r\n")
+            self.previous = {ob["id"]: ob for ob in event.report["obstacles"]}
 
 
 class SummarySink(Sink):

@@ -10,9 +10,14 @@ JSON schema ``seawatch.obstacle_report`` version 1 (documented in docs/tracking.
         "size_m": [length, width, height], "velocity": [vx, vy, vz], "velocity_covariance": 3x3,
         "hull_2d": [[x, y], ...], "area_m2", "latitude_deg", "longitude_deg",
         "course_over_ground_rad", "speed_over_ground_mps", "range_m", "bearing_rad",
-        "cpa_m", "tcpa_s", "source_tracks": {sensor: track id}}]}
+        "cpa_m", "tcpa_s", "source_tracks": {sensor: track id}, "nmea_target": 0-99 | null}],
+     "lost": [{"id", "nmea_target"}]}
 
-Fields follow Table I of the asv_perception paper plus geodetic position, COG/SOG and CPA/TCPA.
+Fields follow Table I of the asv_perception paper plus geodetic position, COG/SOG and CPA/TCPA;
+``nmea_target`` is the obstacle's TTM/TLL target number (stable while it is reported, reused only
+after it is gone: :class:`~seawatch.io.nmea.TargetNumbers`), ``lost`` the obstacles of the last
+report that are gone (each gets one TTM with status ``L`` in ``nmea.txt``). The JSON Schema is
+``seawatch/schemas/obstacle_report.schema.json`` (:mod:`seawatch.io.report_schema`).
 Positions in the report's ``frame_id`` (ENU: x east, y north), COG and bearings clockwise from
 true north in radians. CPA/TCPA relative to the ownship (straight-line motion of both); a
 receding target has TCPA 0 and CPA its current range.

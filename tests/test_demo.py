@@ -32,7 +32,7 @@ def test_demo_runs_every_sensor_writes_reports_and_scores(tmp_path):
     assert stamps == sorted(stamps)
     for sentence in (tmp_path / "nmea.txt").read_text().splitlines():
         parsed = pynmea2.parse(sentence, check=True)  # raises on a wrong checksum
-        assert parsed.sentence_type in ("TTM", "TLL")
+        assert parsed.sentence_type in ("RMC", "HDT", "TTM", "TLL")
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["detections"] == result.detections
     assert summary["degraded_sensors"] == []  # every sensor of the platform spoke throughout

@@ -58,7 +58,8 @@ def test_report_has_every_table_one_field():
     assert np.isclose(ob["course_over_ground_rad"], 1.5 * np.pi)  # moving west
     assert np.isclose(ob["tcpa_s"], 50.0)
     assert ob["longitude_deg"] > 10.39908278
-    assert len(report_nmea(rep)) == 2
+    # the own ship's RMC (no HDT: the report was given no heading), then TTM and TLL
+    assert [pynmea2.parse(s).sentence_type for s in report_nmea(rep)] == ["RMC", "TTM", "TLL"]
 
 
 def test_udp_send_receive_and_bad_peer_does_not_stop_output():
@@ -75,11 +76,11 @@ def test_udp_send_receive_and_bad_peer_does_not_stop_output():
     bad.close()
     with UdpReportSender("127.0.0.1", port) as tx:
         tx.send(rep)
-        got = [rx.recv(65536) for _ in range(3)]
+        got = [rx.recv(65536) for _ in range(4)]
     rx.close()
     assert json.loads(got[0])["obstacles"][0]["id"] == 7
     types = [pynmea2.parse(g.decode().strip(), check=True).sentence_type for g in got[1:]]
-    assert types == ["TTM", "TLL"]
+    assert types == ["RMC", "TTM", "TLL"]
 
 
 def test_malformed_udp_peer_never_stops_the_output():
@@ -164,7 +165,8 @@ def test_vectorised_report_is_bit_identical_to_the_per_obstacle_formulas():
         assert all(type(got[k]) is float for k in want if k != "position")
     assert rep["obstacles"][-1]["latitude_deg"] == 63.5
     lat, lon, _ = plane.enu_to_geodetic(*own)
-    assert rep["ownship"] == {"latitude_deg": float(lat), "longitude_deg": float(lon), "position": own.tolist()}
+    assert {k: rep["ownship"][k] for k in ("latitude_deg", "longitude_deg", "position")} == \
+        {"latitude_deg": float(lat), "longitude_deg": float(lon), "position": own.tolist()}
     # the JSON text is what the per-obstacle numbers give
     assert json.loads(json.dumps(rep, allow_nan=False)) == rep
 
@@ -173,7 +175,7 @@ def test_report_of_no_obstacles_and_without_a_plane():
     plane = LocalTangentPlane(63.4389029083, 10.39908278, 39.923)
     rep = obstacle_report([], STAMP, "map", plane, (1.0, 2.0, 0.0))
     assert rep["obstacles"] == [] and rep["ownship"]["position"] == [1.0, 2.0, 0.0]
-    assert report_nmea(rep) == []
+    assert [pynmea2.parse(s).sentence_type for s in report_nmea(rep)] == ["RMC"]  # the own ship only
     rep = obstacle_report([_obstacle()], STAMP)
     ob = rep["obstacles"][0]
     assert rep["ownship"] is None and ob["latitude_deg"] is None and ob["longitude_deg"] is None
@@ -211,6 +213,22 @@ def test_a_lost_target_gets_one_ttm_with_status_l():
     first = obstacle_report([ob], STAMP, "map", plane, target_numbers={7: 42})
     gone = obstacle_report([], STAMP + 10**8, "map", plane, target_numbers={}, lost=[(7, 42)])
     sentences = [pynmea2.parse(s, check=True) for s in report_nmea(gone, {7: first["obstacles"][0]})]
-    assert [(s.sentence_type, s.target_number, s.status) for s in sentences] == [("TTM", 42, "L")]
+    sentences = [s for s in sentences if s.sentence_type == "TTM"]  # after the own ship's RMC
+    assert [(s.target_number, s.status) for s in sentences] == [(42, "L")]
     assert float(sentences[0].distance) == pytest.approx(100 / 1852, abs=1e-3)
-    assert report_nmea(gone) == []  # without the last state there is nothing to say
+    assert [pynmea2.parse(s).sentence_type for s in report_nmea(gone)] == ["RMC"]  # no last state: no TTM
+
+
+def test_own_ship_rmc_and_hdt_say_where_the_boat_is_and_where_it_heads():
+    plane = LocalTangentPlane(63.4389029083, 10.39908278, 0.0)
+    rep = obstacle_report([], STAMP, "map", plane, ownship_position=(100.0, 200.0, 0.0),
+                          ownship_velocity=(0.0, 2.0, 0.0), ownship_heading_rad=np.pi / 2 - 0.1)
+    rmc, hdt = (pynmea2.parse(s, check=True) for s in report_nmea(rep))
+    lat, lon, _ = plane.enu_to_geodetic(100.0, 200.0, 0.0)
+    assert abs(rmc.latitude - lat) < 1e-5 and abs(rmc.longitude - lon) < 1e-5 and rmc.status == "A"
+    assert float(rmc.spd_over_grnd) == pytest.approx(2.0 / (1852 / 3600), abs=0.05)
+    assert float(rmc.true_course) == pytest.approx(0.0, abs=0.05)  # due north
+    assert str(rmc.datestamp) == "2021-05-04"  # the stamp's UTC date
+    assert float(hdt.heading) == pytest.approx(np.degrees(0.1), abs=0.05) and hdt.hdg_true == "T"
+    still = obstacle_report([], STAMP, "map", plane, ownship_heading_rad=0.0)
+    assert pynmea2.parse(report_nmea(still)[0]).true_course is None  # no course without motion

@@ -15,7 +15,8 @@ import math
 
 import pynmea2
 
-__all__ = ["METRES_PER_NM", "TargetNumbers", "tll_sentence", "ttm_sentence", "utc_hhmmss", "nmea_checksum"]
+__all__ = ["METRES_PER_NM", "TargetNumbers", "hdt_sentence", "rmc_sentence", "tll_sentence", "ttm_sentence",
+           "utc_hhmmss", "nmea_checksum"]
 
 METRES_PER_NM = 1852.0
 MPS_PER_KNOT = METRES_PER_NM / 3600.0
@@ -79,6 +80,22 @@ def ttm_sentence(
         "A",
     )
     return pynmea2.TTM(talker, "TTM", fields).render()
+
+
+def rmc_sentence(lat_deg: float, lon_deg: float, speed_mps: float, course_rad: float | None, stamp_ns: int,
+                 talker: str = "GP") -> str:
+    """The own ship's RMC (position, speed and course over ground, UTC date and time); course
+    clockwise from true north (radians), ``None`` (empty) when the boat does not move."""
+    lat, ns, lon, ew = _lat_lon(lat_deg, lon_deg)
+    date = _dt.datetime.fromtimestamp(stamp_ns * 1e-9, tz=_dt.UTC).strftime("%d%m%y")
+    fields = (utc_hhmmss(stamp_ns), "A", lat, ns, lon, ew, f"{speed_mps / MPS_PER_KNOT:.1f}",
+              "" if course_rad is None else f"{_deg(course_rad):.1f}", date, "", "", "A")
+    return pynmea2.RMC(talker, "RMC", fields).render()
+
+
+def hdt_sentence(heading_rad: float, talker: str = "HE") -> str:
+    """The own ship's true heading (clockwise from true north, radians)."""
+    return pynmea2.HDT(talker, "HDT", (f"{_deg(heading_rad):.1f}", "T")).render()
 
 
 class TargetNumbers:

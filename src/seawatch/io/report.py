@@ -37,7 +37,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from seawatch.geometry.geodesy import LocalTangentPlane, yaw_enu_to_bearing
-from seawatch.io.nmea import TargetNumbers, tll_sentence, ttm_sentence
+from seawatch.io.nmea import TargetNumbers, hdt_sentence, rmc_sentence, tll_sentence, ttm_sentence
 from seawatch.types import Obstacle
 
 __all__ = [
@@ -95,12 +95,14 @@ def obstacle_report(
     ownship_velocity=(0.0, 0.0, 0.0),
     target_numbers: Mapping[int, int | None] | None = None,
     lost: Sequence[tuple[int, int]] = (),
+    ownship_heading_rad: float | None = None,
 ) -> dict:
     """The report dict (schema above); ``plane`` converts ENU positions to lat/lon.
 
     ``target_numbers``: obstacle id -> NMEA target number (:class:`~seawatch.io.nmea.TargetNumbers`,
     kept by the caller so numbers stay put from report to report; default: numbered within this
-    report); ``lost``: ``(id, number)`` of the obstacles gone since the last report.
+    report); ``lost``: ``(id, number)`` of the obstacles gone since the last report;
+    ``ownship_heading_rad``: the own ship's ENU yaw (its RMC/HDT sentences need it).
 
     Vectorised over the obstacles (one PROJ call for all positions, NumPy for CPA, bearings
     and speeds) with the same floating-point operations as the per-obstacle formulas, so the
@@ -129,7 +131,12 @@ def obstacle_report(
         lat_all, lon_all = np.atleast_1d(lat_all).tolist(), np.atleast_1d(lon_all).tolist()
         for k, i in enumerate(need, start=1):
             lats[i], lons[i] = lat_all[k], lon_all[k]
-        ownship = {"latitude_deg": lat_all[0], "longitude_deg": lon_all[0], "position": own.tolist()}
+        ownship = {"latitude_deg": lat_all[0], "longitude_deg": lon_all[0], "position": own.tolist(),
+                   "speed_over_ground_mps": float(math.hypot(own_v[0], own_v[1])),
+                   "course_over_ground_rad": None if math.hypot(own_v[0], own_v[1]) < 0.01
+                   else float(yaw_enu_to_bearing(math.atan2(own_v[1], own_v[0]))),
+                   "heading_true_rad": None if ownship_heading_rad is None
+                   else float(yaw_enu_to_bearing(float(ownship_heading_rad)))}
     speed = np.hypot(vel[:, 0], vel[:, 1]).tolist()
     rng = np.hypot(rel[:, 0], rel[:, 1]).tolist()
     course = np.atleast_1d(yaw_enu_to_bearing(
@@ -182,10 +189,17 @@ def report_json(report: dict) -> bytes:
 
 
 def report_nmea(report: dict, previous: Mapping[int, dict] | None = None) -> list[str]:
-    """TTM (status ``T``) for every obstacle with a target number, TLL for those with a
+    """The own ship's RMC and HDT (when the report knows its position and heading), TTM
+    (status ``T``) for every obstacle with a target number, TLL for those with a
     latitude/longitude, and a last TTM with status ``L`` for each lost target whose previous
     state is in ``previous`` (obstacle id -> its entry of the last report)."""
     out = []
+    own = report.get("ownship")
+    if own is not None and own.get("speed_over_ground_mps") is not None:
+        out.append(rmc_sentence(own["latitude_deg"], own["longitude_deg"], own["speed_over_ground_mps"],
+                                own["course_over_ground_rad"], report["stamp_ns"]))
+        if own.get("heading_true_rad") is not None:
+            out.append(hdt_sentence(own["heading_true_rad"]))
     for ob in report["obstacles"]:
         number = ob.get("nmea_target")
         if number is None:  # more than 100 obstacles at once: it has no number to be sent with

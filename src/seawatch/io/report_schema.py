@@ -23,6 +23,9 @@ class Ownship(_Record):
     latitude_deg: float
     longitude_deg: float
     position: list[float] = Field(description="[x, y, z] in the report's frame (ENU, m)")
+    speed_over_ground_mps: float | None = None
+    course_over_ground_rad: float | None = Field(None, description="clockwise from true north, [0, 2 pi)")
+    heading_true_rad: float | None = Field(None, description="clockwise from true north, [0, 2 pi)")
 
 
 class ReportedObstacle(_Record):

@@ -491,7 +491,8 @@ class Run:
                     numbers, lost = self.target_numbers.update([ob.obstacle_id for ob in obstacles])
                     report = obstacle_report(obstacles, stamp, "map", self.plane,  # set by the first fix
                                              ownship_position=self.pose.pose.translation,
-                                             ownship_velocity=nav.velocity_enu, target_numbers=numbers, lost=lost)
+                                             ownship_velocity=nav.velocity_enu, target_numbers=numbers, lost=lost,
+                                             ownship_heading_rad=nav.yaw)
                     self.reports += 1
             except Exception as exc:  # noqa: BLE001
                 self._error("report", exc, stamp)

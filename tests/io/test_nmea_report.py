@@ -232,3 +232,20 @@ def test_own_ship_rmc_and_hdt_say_where_the_boat_is_and_where_it_heads():
     assert float(hdt.heading) == pytest.approx(np.degrees(0.1), abs=0.05) and hdt.hdg_true == "T"
     still = obstacle_report([], STAMP, "map", plane, ownship_heading_rad=0.0)
     assert pynmea2.parse(report_nmea(still)[0]).true_course is None  # no course without motion
+
+
+def test_speed_and_course_wait_until_the_velocity_is_known():
+    """A newly confirmed track's velocity is still its prior (sigma 5 m/s): no speed, no course
+    (null in the JSON, empty TTM fields) until its velocity sigma is at most the limit."""
+    plane = LocalTangentPlane(63.4389, 10.399)
+    unsure = _obstacle().__class__(**{**_obstacle().__dict__, "velocity_covariance": np.eye(3) * 25.0})
+    sure = _obstacle()  # velocity covariance 0.1 m^2/s^2
+    rep = obstacle_report([unsure], STAMP, "map", plane, max_speed_sigma_mps=1.0)
+    ob = rep["obstacles"][0]
+    assert ob["speed_over_ground_mps"] is None and ob["course_over_ground_rad"] is None
+    assert ob["cpa_m"] is not None  # the geometry is still reported
+    ttm = next(pynmea2.parse(s) for s in report_nmea(rep) if s.startswith("$RATTM"))
+    assert ttm.speed is None and ttm.cog is None
+    rep = obstacle_report([sure], STAMP, "map", plane, max_speed_sigma_mps=1.0)
+    assert rep["obstacles"][0]["speed_over_ground_mps"] == pytest.approx(2.0)
+    json.dumps(rep, allow_nan=False)  # nulls, never NaN

@@ -287,6 +287,10 @@ class TrackingConfig(StrictModel):
     fusion_rate_hz: Annotated[float, Field(gt=0, le=100, allow_inf_nan=False)] = Field(
         10.0, description="fusion ticks (and obstacle reports) per second of stream time (at most 100)"
     )
+    report_max_speed_sigma_mps: PositiveFloat | None = Field(
+        1.0, description="an obstacle's speed and course are reported once the standard deviation of "
+        "its horizontal velocity is at most this (m/s); null before (a new track's velocity is its "
+        "prior); None: always reported")
     tracker: TrackerSettings = TrackerSettings()
     lidar: SensorTrackingConfig = SensorTrackingConfig(
         measurement="position", position_sigma_m=0.5, cluster_radius_m=3.0

@@ -96,13 +96,17 @@ def obstacle_report(
     target_numbers: Mapping[int, int | None] | None = None,
     lost: Sequence[tuple[int, int]] = (),
     ownship_heading_rad: float | None = None,
+    max_speed_sigma_mps: float | None = None,
 ) -> dict:
     """The report dict (schema above); ``plane`` converts ENU positions to lat/lon.
 
     ``target_numbers``: obstacle id -> NMEA target number (:class:`~seawatch.io.nmea.TargetNumbers`,
     kept by the caller so numbers stay put from report to report; default: numbered within this
     report); ``lost``: ``(id, number)`` of the obstacles gone since the last report;
-    ``ownship_heading_rad``: the own ship's ENU yaw (its RMC/HDT sentences need it).
+    ``ownship_heading_rad``: the own ship's ENU yaw (its RMC/HDT sentences need it);
+    ``max_speed_sigma_mps``: an obstacle's speed and course are reported (else ``None``) only once
+    the larger standard deviation of its horizontal velocity is at most this (a newly confirmed
+    track's velocity is still its prior: 5 m/s, "19-28 kn" for a buoy).
 
     Vectorised over the obstacles (one PROJ call for all positions, NumPy for CPA, bearings
     and speeds) with the same floating-point operations as the per-obstacle formulas, so the
@@ -137,12 +141,17 @@ def obstacle_report(
                    else float(yaw_enu_to_bearing(math.atan2(own_v[1], own_v[0]))),
                    "heading_true_rad": None if ownship_heading_rad is None
                    else float(yaw_enu_to_bearing(float(ownship_heading_rad)))}
-    speed = np.hypot(vel[:, 0], vel[:, 1]).tolist()
+    speed: list[float | None] = np.hypot(vel[:, 0], vel[:, 1]).tolist()
     rng = np.hypot(rel[:, 0], rel[:, 1]).tolist()
     course = np.atleast_1d(yaw_enu_to_bearing(
         np.array([math.atan2(v[1], v[0]) for v in vel.tolist()], np.float64))).tolist()
     bearing = np.atleast_1d(yaw_enu_to_bearing(
         np.array([math.atan2(r[1], r[0]) for r in rel.tolist()], np.float64))).tolist()
+    if max_speed_sigma_mps is not None and n:
+        cov = np.array([np.asarray(ob.velocity_covariance, np.float64)[:2, :2] for ob in obstacles])
+        unsure = np.linalg.eigvalsh(cov)[:, -1] > float(max_speed_sigma_mps) ** 2
+        speed = [None if u else s for s, u in zip(speed, unsure.tolist(), strict=True)]
+        course = [None if u else c for c, u in zip(course, unsure.tolist(), strict=True)]
     positions, velocities = _finite_rows(pos), _finite_rows(vel)
     cpa_l, tcpa_l = cpa.tolist(), tcpa.tolist()
     items = []

@@ -46,8 +46,10 @@ class ReportedObstacle(_Record):
     area_m2: float | None
     latitude_deg: float | None
     longitude_deg: float | None
-    course_over_ground_rad: float = Field(description="clockwise from true north, [0, 2 pi)")
-    speed_over_ground_mps: float
+    course_over_ground_rad: float | None = Field(
+        description="clockwise from true north, [0, 2 pi); null until the velocity is known "
+        "(tracking.report_max_speed_sigma_mps)")
+    speed_over_ground_mps: float | None = Field(description="null until the velocity is known")
     range_m: float = Field(description="horizontal distance from the own ship (m)")
     bearing_rad: float = Field(description="from the own ship, clockwise from true north, [0, 2 pi)")
     cpa_m: float = Field(description="closest point of approach, straight-line motion of both (m)")

@@ -492,7 +492,8 @@ class Run:
                     report = obstacle_report(obstacles, stamp, "map", self.plane,  # set by the first fix
                                              ownship_position=self.pose.pose.translation,
                                              ownship_velocity=nav.velocity_enu, target_numbers=numbers, lost=lost,
-                                             ownship_heading_rad=nav.yaw)
+                                             ownship_heading_rad=nav.yaw,
+                                             max_speed_sigma_mps=self.config.tracking.report_max_speed_sigma_mps)
                     self.reports += 1
             except Exception as exc:  # noqa: BLE001
                 self._error("report", exc, stamp)

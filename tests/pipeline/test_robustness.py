@@ -233,3 +233,26 @@ def test_the_recording_sets_the_frame_its_first_fix_anywhere_on_earth(lidar_bag,
     c = process_bag(sydney, None, config, overrides={"pipeline.local_origin": "config"}, **LEAN).summary
     assert c.local_origin["source"] == "config"
     assert any("km from the config's origin" in w for w in c.warnings)
+
+
+def test_reports_say_stale_while_every_ranging_sensor_is_silent(lidar_bag, tmp_path, rewrite):
+    """The lidar (the only ranging sensor) silent from 0.6 s to 1.6 s: those reports are marked
+    stale with the lidar's input age, the ones before and after are not."""
+    import json
+
+    from seawatch.pipeline import process_bag
+
+    def gap(items):
+        t0 = min(t for _, t, _ in items)
+        return [it for it in items if not (it[0] == "/lidar/points" and t0 + 0.6e9 <= it[1] < t0 + 1.6e9)]
+
+    bag = rewrite(lidar_bag, tmp_path / "gap.mcap", gap)
+    process_bag(bag, tmp_path, overrides={"pipeline.stale_after_s": 0.5}, **LEAN)
+    reports = [json.loads(line) for line in (tmp_path / "obstacles.jsonl").read_text().splitlines()]
+    t0 = reports[0]["stamp_ns"]
+    for r in reports:
+        age = r["input_age_s"]["lidar"]
+        assert r["stale"] == (age is None or age > 0.5), r["stamp_ns"]
+    stale = [(r["stamp_ns"] - t0) * 1e-9 for r in reports if r["stale"]]
+    assert stale and 0.9 < min(stale) < 1.2 and max(stale) < 1.8  # inside the gap, after its first 0.5 s
+    assert not reports[-1]["stale"]

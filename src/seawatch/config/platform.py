@@ -246,6 +246,10 @@ class PipelineConfig(StrictModel):
         "valid GNSS fix, or the config's origin (a warning names the distance when the first fix "
         "is more than 10 km from it); a simulated recording always uses its scenario's frame",
     )
+    stale_after_s: PositiveFloat = Field(
+        2.0, description="an obstacle report is marked stale when every ranging sensor has been "
+        "silent this long (its empty obstacle list then does not mean 'clear')",
+    )
     chains: dict[str, str] = Field(
         default_factory=dict,
         description="sensor name -> registered chain name (default: the chain of the sensor's "

@@ -97,6 +97,8 @@ def obstacle_report(
     lost: Sequence[tuple[int, int]] = (),
     ownship_heading_rad: float | None = None,
     max_speed_sigma_mps: float | None = None,
+    input_age_s: Mapping[str, float | None] | None = None,
+    stale: bool = False,
 ) -> dict:
     """The report dict (schema above); ``plane`` converts ENU positions to lat/lon.
 
@@ -106,7 +108,9 @@ def obstacle_report(
     ``ownship_heading_rad``: the own ship's ENU yaw (its RMC/HDT sentences need it);
     ``max_speed_sigma_mps``: an obstacle's speed and course are reported (else ``None``) only once
     the larger standard deviation of its horizontal velocity is at most this (a newly confirmed
-    track's velocity is still its prior: 5 m/s, "19-28 kn" for a buoy).
+    track's velocity is still its prior: 5 m/s, "19-28 kn" for a buoy); ``input_age_s``: seconds
+    since each sensor's newest message (``None``: none yet), ``stale``: every ranging sensor has
+    been silent for too long (an empty report then does not mean "clear").
 
     Vectorised over the obstacles (one PROJ call for all positions, NumPy for CPA, bearings
     and speeds) with the same floating-point operations as the per-obstacle formulas, so the
@@ -190,6 +194,8 @@ def obstacle_report(
         "ownship": ownship,
         "obstacles": items,
         "lost": [{"id": int(i), "nmea_target": int(n)} for i, n in lost],
+        "stale": bool(stale),
+        "input_age_s": {k: (None if v is None else round(float(v), 3)) for k, v in (input_age_s or {}).items()},
     }
 
 

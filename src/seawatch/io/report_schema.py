@@ -77,6 +77,10 @@ class ObstacleReport(_Record):
     ownship: Ownship | None
     obstacles: list[ReportedObstacle]
     lost: list[LostTarget] = Field(default_factory=list, description="obstacles gone since the last report")
+    stale: bool = Field(False, description="every ranging sensor silent for pipeline.stale_after_s: an "
+                        "empty obstacle list does not mean clear")
+    input_age_s: dict[str, float | None] = Field(
+        default_factory=dict, description="seconds since each sensor's newest message (null: none yet)")
 
 
 OBSTACLE_REPORT_SCHEMA = ObstacleReport.model_json_schema(by_alias=True)

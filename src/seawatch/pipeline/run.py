@@ -262,6 +262,7 @@ class Run:
         from seawatch.io.nmea import TargetNumbers
 
         self.target_numbers = TargetNumbers()  # NMEA numbers stay put while an obstacle is reported
+        self.last_input_ns: dict[str, int] = {}  # newest message per sensor, as the run saw it
         self.detections = dict.fromkeys(self.chains, 0)
         self.interrupted: str | None = None  # SIGINT / SIGTERM
         self.failure: BaseException | None = None
@@ -404,6 +405,7 @@ class Run:
         if str(message.kind).startswith("truth"):
             self._truth(message)
             return
+        self.last_input_ns[message.sensor] = stamp
         try:
             if isinstance(message, NavState):
                 self._nav(message)
@@ -489,17 +491,28 @@ class Run:
                 obstacles = self.fusion.to_obstacles(stamp)
                 if self.wants_reports:
                     numbers, lost = self.target_numbers.update([ob.obstacle_id for ob in obstacles])
+                    ages, stale = self._input_ages(stamp)
                     report = obstacle_report(obstacles, stamp, "map", self.plane,  # set by the first fix
                                              ownship_position=self.pose.pose.translation,
                                              ownship_velocity=nav.velocity_enu, target_numbers=numbers, lost=lost,
                                              ownship_heading_rad=nav.yaw,
-                                             max_speed_sigma_mps=self.config.tracking.report_max_speed_sigma_mps)
+                                             max_speed_sigma_mps=self.config.tracking.report_max_speed_sigma_mps,
+                                             input_age_s=ages, stale=stale)
                     self.reports += 1
             except Exception as exc:  # noqa: BLE001
                 self._error("report", exc, stamp)
             finally:
                 self.timer.add("output/reports", time.perf_counter() - t0)
         self._emit(TickEvent(stamp, self.fused_now, obstacles, report))
+
+    def _input_ages(self, stamp: int) -> tuple[dict[str, float | None], bool]:
+        """Seconds since each chain's sensor last sent, and whether every ranging one is silent."""
+        ages = {name: None if name not in self.last_input_ns else (stamp - self.last_input_ns[name]) * 1e-9
+                for name in self.chains}
+        limit = self.config.pipeline.stale_after_s
+        ranging = [ages[n] for n, chain in self.chains.items() if chain.ranging]
+        stale = bool(ranging) and all(age is None or age > limit for age in ranging)
+        return ages, stale
 
     # -- the end -------------------------------------------------------------------------------
     def _finish(self, total: float | None) -> RunResult:

@@ -49,3 +49,18 @@ def rewrite_mcap(src: Path, dst: Path, edit: Callable[[list], list], chunk_size:
 def rewrite():
     """:func:`rewrite_mcap`, for tests that damage a recording."""
     return rewrite_mcap
+
+
+@pytest.fixture(scope="session")
+def lidar_bag(tmp_path_factory):
+    """2 s of the harbor with the lidar, IMU and GNSS of the ``simulated`` platform (seed 1):
+    a small, fast recording that many run tests share (read only)."""
+    from seawatch.sim.presets import build_preset
+    from seawatch.sim.recorder import build_simulators, record
+    from seawatch.sim.world import World
+
+    world = World(build_preset("harbor", 1, duration_s=2.0))
+    sims = [s for s in build_simulators(world)[0] if s.config.type in ("lidar", "imu", "gnss")]
+    path = tmp_path_factory.mktemp("lidar-bag") / "harbor-lidar.mcap"
+    record(world, path, sensors=sims, progress=False)
+    return path

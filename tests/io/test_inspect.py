@@ -10,29 +10,16 @@ from seawatch.config import load_config
 from seawatch.io.bag.inspect import inspect_bag
 
 
-@pytest.fixture(scope="module")
-def lidar_bag(tmp_path_factory):
-    from seawatch.sim.presets import build_preset
-    from seawatch.sim.recorder import build_simulators, record
-    from seawatch.sim.world import World
-
-    world = World(build_preset("harbor", 1, duration_s=1.0))
-    sims = [s for s in build_simulators(world)[0] if s.config.type in ("lidar", "imu", "gnss")]
-    bag = tmp_path_factory.mktemp("inspect") / "lidar.mcap"
-    record(world, bag, sensors=sims, progress=False)
-    return bag
-
-
 def test_topics_rates_frames_and_what_they_feed(lidar_bag):
     config = load_config("simulated")
     found = inspect_bag(lidar_bag, config)
     by = {t.topic: t for t in found.topics}
     lidar, imu = by["/lidar/points"], by["/imu/data"]
-    assert (lidar.count, lidar.frame_id, lidar.sensor, lidar.use) == (10, "velodyne", "lidar", "cloud")
+    assert (lidar.count, lidar.frame_id, lidar.sensor, lidar.use) == (20, "velodyne", "lidar", "cloud")
     assert lidar.rate_hz == pytest.approx(10.0, rel=0.01) and imu.rate_hz == pytest.approx(100.0, rel=0.01)
     assert by["/truth/world"].use == "truth" and by["/tf"].use is None  # the vessel pose is not converted
     assert found.unmapped_sensors(config) == ["front", "radar", "mmwave", "ais"]
-    assert "seawatch" in found.embedded and 0.85 < found.span_s < 1.0
+    assert "seawatch" in found.embedded and 1.85 < found.span_s < 2.0
 
 
 def test_a_topic_the_config_does_not_name_is_ignored_and_a_mapping_routes_it(lidar_bag):

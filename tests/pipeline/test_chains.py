@@ -45,21 +45,6 @@ def near_lidar_chain(sensor, context, params: NearLidarParams) -> PointCloudChai
 
 
 @pytest.fixture(scope="module")
-def lidar_bag(tmp_path_factory):
-    """2 s of the harbor with the lidar, IMU and GNSS of the ``simulated`` platform."""
-    from seawatch.sim.presets import build_preset
-    from seawatch.sim.recorder import build_simulators, record
-    from seawatch.sim.world import World
-
-    world = World(build_preset("harbor", 1, duration_s=2.0))
-    sims, _ = build_simulators(world)
-    sims = [s for s in sims if s.config.type in ("lidar", "imu", "gnss")]
-    path = tmp_path_factory.mktemp("chains") / "harbor-lidar.mcap"
-    record(world, path, sensors=sims, progress=False)
-    return path
-
-
-@pytest.fixture(scope="module")
 def baseline(lidar_bag, tmp_path_factory):
     out = tmp_path_factory.mktemp("base")
     return process_bag(lidar_bag, out, **LEAN), out

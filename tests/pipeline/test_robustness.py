@@ -42,20 +42,6 @@ def test_a_dead_camera_worker_fails_pending_and_later_frames_at_once():
         worker.close()
 
 
-@pytest.fixture(scope="module")
-def lidar_bag(tmp_path_factory):
-    """2 s of the harbor with the lidar, IMU and GNSS of the ``simulated`` platform."""
-    from seawatch.sim.presets import build_preset
-    from seawatch.sim.recorder import build_simulators, record
-    from seawatch.sim.world import World
-
-    world = World(build_preset("harbor", 1, duration_s=2.0))
-    sims = [s for s in build_simulators(world)[0] if s.config.type in ("lidar", "imu", "gnss")]
-    bag = tmp_path_factory.mktemp("robust") / "lidar.mcap"
-    record(world, bag, sensors=sims, progress=False)
-    return bag
-
-
 LEAN = {"perception_mcap": False, "report_html": False, "reader": "inline", "camera_worker": "inline"}
 
 

@@ -242,3 +242,31 @@ def test_reports_say_stale_while_every_ranging_sensor_is_silent(lidar_bag, tmp_p
     stale = [(r["stamp_ns"] - t0) * 1e-9 for r in reports if r["stale"]]
     assert stale and 0.9 < min(stale) < 1.2 and max(stale) < 1.8  # inside the gap, after its first 0.5 s
     assert not reports[-1]["stale"]
+
+
+def test_a_protobuf_recording_says_which_encoding_it_cannot_read(tmp_path):
+    """A valid MCAP whose messages are protobuf (e.g. a Keelson recording): no corrupt-record
+    storm, one warning, and the run's error names the encoding."""
+    from mcap.writer import Writer
+
+    from seawatch.config import load_config
+    from seawatch.io.bag import BagReader
+    from seawatch.pipeline import process_bag
+    from seawatch.pipeline.run import RunError
+
+    path = tmp_path / "keelson.mcap"
+    with path.open("wb") as f:
+        writer = Writer(f)
+        writer.start(profile="", library="test")
+        sid = writer.register_schema("keelson.TimestampedFloat", "protobuf", b"\x0a\x0b")
+        channel = writer.register_channel("/keelson/heading", "protobuf", sid)
+        for i in range(300):
+            writer.add_message(channel, i * 10**8, b"\x08\x01", i * 10**8)
+        writer.finish()
+    with pytest.warns(Warning, match="schema encoding 'protobuf' is not a ROS 2 one") as caught:
+        reader = BagReader(path, load_config("simulated"))
+        assert list(reader) == []
+    assert reader.stats["corrupt"] == 0 and reader.stats["unsupported_encodings"] == ["protobuf"]
+    assert len(caught) == 1
+    with pytest.raises(RunError, match=r"/keelson/heading \(its messages are in protobuf, which seawatch does not read"):
+        process_bag(path, None, load_config("simulated"), **LEAN)

@@ -30,7 +30,6 @@ exception in a sink never reaches the tracks. Everything the run measured is in 
 from __future__ import annotations
 
 import math
-import os
 import time
 from collections import Counter, defaultdict
 from dataclasses import dataclass, field
@@ -51,6 +50,7 @@ from seawatch.pipeline.chains import (
     pose_from_nav,
 )
 from seawatch.pipeline.events import NavEvent, RunContext, Sink, TickEvent, TruthEvent
+from seawatch.pipeline.execution import execution_mode
 from seawatch.pipeline.summary import RunSummary
 from seawatch.types import NavState
 
@@ -106,40 +106,6 @@ class RunOptions:
             raise ValueError(f"history_period_s: must be > 0, got {self.history_period_s}")
         if int(self.samples) < 0:
             raise ValueError(f"samples: must be >= 0, got {self.samples}")
-
-
-def _busy_cores(window_s: float = 0.25) -> tuple[float, str]:
-    """Cores the rest of the machine keeps busy now: ``/proc/stat`` sampled over ``window_s``
-    (this process sleeps meanwhile), else the 1-minute load average (which lags by a minute)."""
-    def sample() -> tuple[int, int]:
-        with open("/proc/stat", encoding="ascii") as f:
-            values = [int(v) for v in f.readline().split()[1:]]
-        idle = values[3] + (values[4] if len(values) > 4 else 0)  # idle + iowait
-        return sum(values[:8]), idle
-
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-    try:
-        total0, idle0 = sample()
-        time.sleep(window_s)
-        total1, idle1 = sample()
-    except (OSError, ValueError, IndexError):
-        load = os.getloadavg()[0] if hasattr(os, "getloadavg") else 0.0
-        return min(float(cores), load), "load average"
-    machine = os.cpu_count() or cores
-    busy = machine * (1.0 - (idle1 - idle0) / max(1, total1 - total0))
-    return min(float(cores), busy), "busy now"
-
-
-def execution_mode(requested: str) -> tuple[str, str]:
-    """``(mode, why)`` for a requested worker mode; ``"auto"`` is decided from the machine: child
-    processes when at least 1.5 of this process's cores are free now, else one process."""
-    if requested != "auto":
-        return requested, "requested"
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-    busy, how = _busy_cores()
-    if cores - busy >= 1.5:
-        return "process", f"auto: {cores} cores, {busy:.1f} {how}: child processes"
-    return "inline", f"auto: {cores} cores, {busy:.1f} {how}: one process"
 
 
 @dataclass
@@ -552,9 +518,12 @@ def _nothing_mapped(config: SeawatchConfig, reader_stats: dict[str, Any]) -> Val
     """The error of a recording none of whose topics maps to a sensor of the platform."""
     topics = sorted(reader_stats.get("counts", {}))
     wanted = ", ".join(f"{s.topic} ({s.name})" for s in config.sensors)
+    encodings = reader_stats.get("unsupported_encodings") or []
+    unreadable = (f" (its messages are in {', '.join(encodings)}, which seawatch does not read: it reads "
+                  "ROS 1 and ROS 2 (CDR) messages)") if encodings else ""
     return ValueError(f"no message of the platform's sensors [{wanted}]; the recording's topics: "
-                      f"{', '.join(topics) if topics else 'none (an empty recording)'}; map them with "
-                      "--topic TOPIC=SENSOR")
+                      f"{', '.join(topics) if topics else 'none (an empty recording)'}{unreadable}; map them "
+                      "with --topic TOPIC=SENSOR")
 
 
 def _catch_sigterm() -> Any:

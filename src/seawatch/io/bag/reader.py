@@ -151,7 +151,7 @@ class BagReader:
         self.warnings: list[str] = []
         self.stats: dict[str, Any] = {
             "counts": Counter(), "yielded": Counter(), "corrupt": 0, "dropped_points": 0,
-            "truncated": False, "unknown_topics": [], "out_of_order": 0,
+            "truncated": False, "unknown_topics": [], "out_of_order": 0, "unsupported_encodings": [],
         }
         self._router = Router(BagLayout(self.config, self.topic_map), self.topic_map, self.truth, self.sensors)
         self._velocity: dict[str, Any] = {}  # gnss sensor ("" = any) -> latest TwistStamped

@@ -114,6 +114,9 @@ class BagEvents:
                 for part in parts:
                     types.update(get_types_from_idl(part.split("\n", 1)[1] if part.startswith("IDL: ") else part))
             else:
+                unsupported = self.stats.setdefault("unsupported_encodings", [])
+                if schema.encoding not in unsupported:
+                    unsupported.append(schema.encoding)
                 raise BagError(f"schema encoding {schema.encoding!r} is not a ROS 2 one")
             store.register(types)
             self._schema_ok[key] = True

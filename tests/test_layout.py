@@ -22,22 +22,29 @@ def _modules():
         yield from sorted((SRC / package).rglob("*.py"))
 
 
-@pytest.mark.parametrize("path", list(_modules()), ids=lambda p: str(p.relative_to(SRC)))
-def test_module_and_function_sizes(path):
-    text = path.read_text(encoding="utf-8")
-    assert text.count("\n") <= MAX_MODULE_LINES, f"{path.name}: {text.count(chr(10))} lines"
+def _long_functions(text: str) -> list[str]:
+    """Functions of ``text`` over the limit, decorators included, as ``name (n lines)``."""
     long = []
     for node in ast.walk(ast.parse(text)):
         if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
             start = min([node.lineno, *(d.lineno for d in node.decorator_list)])
             if node.end_lineno - start + 1 > MAX_FUNCTION_LINES:
                 long.append(f"{node.name} ({node.end_lineno - start + 1} lines)")
+    return long
+
+
+@pytest.mark.parametrize("path", list(_modules()), ids=lambda p: str(p.relative_to(SRC)))
+def test_module_and_function_sizes(path):
+    text = path.read_text(encoding="utf-8")
+    assert text.count("\n") <= MAX_MODULE_LINES, f"{path.name}: {text.count(chr(10))} lines"
+    long = _long_functions(text)
     assert not long, f"{path.name}: {', '.join(long)}"
 
 
-def test_the_limits_check_can_fail(tmp_path):
-    """The walk above measures what it should: a 90-line function is too long."""
-    body = "\n".join(f"    x{i} = {i}" for i in range(90))
-    tree = ast.parse(f"def f():\n{body}\n")
-    fn = tree.body[0]
-    assert fn.end_lineno - fn.lineno + 1 > MAX_FUNCTION_LINES
+def test_the_limits_check_can_fail():
+    """The checker above finds an 81-line method (decorator counted) and passes an 80-line one."""
+    body = "\n".join(f"        x{i} = {i}" for i in range(78))
+    text = f"class A:\n    @staticmethod\n    def f():\n{body}\n        return 0\n"
+    assert _long_functions(text) == ["f (81 lines)"]
+    shorter = text.replace("    @staticmethod\n", "")
+    assert _long_functions(shorter) == []

@@ -26,6 +26,8 @@ from rich.console import Console
 if TYPE_CHECKING:
     from rich.table import Table
 
+from seawatch._jsonsafe import finite_or_none
+
 __all__ = ["console", "fail", "finite_or_none", "fmt", "print_json", "print_table", "progress_bar", "say",
            "table", "to_json"]
 
@@ -92,18 +94,6 @@ def print_table(rows: Iterable[Mapping[str, Any]], columns: Sequence[str] | None
 def say(text: str) -> None:
     """One line on stdout through the shared console: rich markup, no automatic highlighting."""
     console.print(text, highlight=False)
-
-
-def finite_or_none(value: Any) -> Any:
-    """``value`` with every non-finite float (NaN, inf) in it, through dicts and lists, as ``None``
-    (JSON ``null``)."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: finite_or_none(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [finite_or_none(v) for v in value]
-    return value
 
 
 def to_json(data: Any, *, indent: int | None = None, default: Callable[[Any], Any] | None = None,

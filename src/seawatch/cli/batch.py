@@ -21,7 +21,7 @@ from typing import Any
 import typer
 
 from seawatch.cli._format import fail, fmt, print_table, progress_bar, say
-from seawatch.cli.run import _SET, _overrides, _topic_map
+from seawatch.cli.run import SET_OPTION, config_overrides, topic_map_option
 
 __all__ = ["batch", "engine_client", "sweep"]
 
@@ -112,15 +112,15 @@ def batch(
     topic: list[str] = typer.Option([], "--topic", help="TOPIC=SENSOR for every recording (repeatable)"),
     mcap: bool = typer.Option(True, "--mcap/--no-mcap", help="write perception.mcap"),
     report: bool = typer.Option(True, "--report/--no-report", help="write report.html"),
-    assignments: list[str] = _SET,
+    assignments: list[str] = SET_OPTION,
     quiet: bool = _QUIET,
 ) -> None:
     """One `seawatch run` per recording on Dask distributed; fleet summary in batch.json and index.html."""
     from seawatch.pipeline.batch import BATCH_FILE, find_recordings, run_batch
 
     _one_engine(scheduler, workers)
-    overrides = _overrides(config, assignments=assignments)
-    topic_map = _topic_map(topic)
+    overrides = config_overrides(config, assignments=assignments)
+    topic_map = topic_map_option(topic)
     config_json = _config_json(config)
     try:
         count = len(find_recordings(inputs, exclude=out.resolve()))
@@ -210,7 +210,7 @@ def sweep(
                                        "(default: all of the platform)"),
     vary: list[str] = typer.Option([], "--vary", help="FIELD=[V1, V2]: one run per value (YAML list; several "
                                    "--vary: every combination)"),
-    assignments: list[str] = _SET,
+    assignments: list[str] = SET_OPTION,
     config: str | None = typer.Option(None, "--config", help="platform config for the runs (default: the "
                                       "simulated one each bag embeds)"),
     out: Path = typer.Option(..., "--out", help="folder: bags/, runs/<case>--v<k>/, sweep.json, index.html"),
@@ -224,7 +224,7 @@ def sweep(
 
     _one_engine(scheduler, workers)
     cases = _cases(scenario, seeds, weather, duration, sensors)
-    variants = _variants(config, vary, _overrides(config, assignments=assignments))
+    variants = _variants(config, vary, config_overrides(config, assignments=assignments))
     config_json = _config_json(config)
     with engine_client(scheduler, workers) as client, \
             progress_bar(len(cases) * len(variants), "runs", not quiet and sys.stderr.isatty()) as advance:

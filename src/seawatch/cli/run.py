@@ -15,7 +15,7 @@ import typer
 
 from seawatch.cli._format import console, fail, fmt, print_json, say, table
 
-__all__ = ["bench", "convert", "demo", "inspect", "run"]
+__all__ = ["SET_OPTION", "bench", "config_overrides", "convert", "demo", "inspect", "run", "topic_map_option"]
 
 _CAMERA_RATE = typer.Option(None, "--camera-rate", help="camera frames processed per second of recording (0 = all; "
                             "processing.camera.rate_hz, default 2)")
@@ -27,7 +27,7 @@ _HORIZON = typer.Option(None, "--horizon", help="horizon image method: gradient,
                         "(processing.camera.horizon_method)")
 _WORKERS = typer.Option(None, "--workers/--no-workers", help="bag reader and camera chain in child processes, or "
                         "all in one process (default: chosen from the machine's free cores)")
-_SET = typer.Option([], "--set", help="FIELD=VALUE: replace a config field for this run, e.g. "
+SET_OPTION = typer.Option([], "--set", help="FIELD=VALUE: replace a config field for this run, e.g. "
                     "processing.lidar.cluster_distance_m=1.2 or tracking.lidar.position_sigma_m=0.8 (repeatable; "
                     "VALUE is YAML)")
 
@@ -103,7 +103,7 @@ def _run_options(mcap: bool, report: bool, progress: bool, workers: bool | None)
     return RunOptions(progress=progress, perception_mcap=mcap, report_html=report, camera_worker=mode, reader=mode)
 
 
-def _overrides(config: str | None, camera_rate: float | None = None, detect_scale: float | None = None,
+def config_overrides(config: str | None, camera_rate: float | None = None, detect_scale: float | None = None,
                reflection: bool | None = None, horizon: str | None = None, fusion_rate: float | None = None,
                assignments: Sequence[str] = ()) -> dict:
     """The config fields this run replaces (flags and ``--set``), checked now against the platform
@@ -131,7 +131,7 @@ def _overrides(config: str | None, camera_rate: float | None = None, detect_scal
     return overrides
 
 
-def _topic_map(topic: list[str], remap: Sequence[str] = ()) -> dict[str, str]:
+def topic_map_option(topic: list[str], remap: Sequence[str] = ()) -> dict[str, str]:
     """``--topic TOPIC=SENSOR`` and ROS-style ``--remap TOPIC:=SENSOR`` items as one dict (exit 2
     on a malformed one)."""
     topic_map = {}
@@ -161,7 +161,7 @@ def demo(
         "chains, per-sensor tracking and fusion, and scores everything against the simulator's ground truth.")
     progress = not quiet and sys.stderr.isatty()
     options = _run_options(True, True, progress, None)
-    overrides = _overrides(None, camera_rate, detect_scale)
+    overrides = config_overrides(None, camera_rate, detect_scale)
     result = run_demo(out, duration_s=duration, seed=seed, progress=progress, options=options, overrides=overrides)
     console.print(_results_table(result, f"harbor, seed {seed}: {result.simulated_s:.0f} s simulated"))
     say(f"recording: {result.bag} (simulation {result.record_wall_s:.1f} s wall). tracks = confirmed at the "
@@ -191,7 +191,7 @@ def run(
     workers: bool | None = _WORKERS,
     fusion_rate: float | None = typer.Option(None, "--fusion-rate", help="fusion ticks and obstacle reports per "
                                              "second (tracking.fusion_rate_hz, default 10)"),
-    assignments: list[str] = _SET,
+    assignments: list[str] = SET_OPTION,
 ) -> None:
     """Run every sensor chain, tracking and fusion on a recording; write reports, MCAP log and HTML report."""
     from seawatch.config import ConfigError, load_config
@@ -200,8 +200,8 @@ def run(
 
     if not input_bag.exists():
         fail(f"{input_bag}: no such bag")
-    topic_map = _topic_map(topic, remap)
-    overrides = _overrides(config, camera_rate, detect_scale, reflection, horizon, fusion_rate, assignments)
+    topic_map = topic_map_option(topic, remap)
+    overrides = config_overrides(config, camera_rate, detect_scale, reflection, horizon, fusion_rate, assignments)
     options = _run_options(mcap, report, not quiet and sys.stderr.isatty(), workers)
     try:
         cfg = load_config(config) if config is not None else None
@@ -238,7 +238,7 @@ def inspect(
         cfg = load_config(config) if config is not None else None
         if cfg is None:
             _, cfg = BagReader(input_bag).read_embedded()
-        found = inspect_bag(input_bag, cfg, _topic_map(topic, remap) or None)
+        found = inspect_bag(input_bag, cfg, topic_map_option(topic, remap) or None)
     except ConfigError as exc:
         fail(f"invalid config\n{exc}")
     except (BagError, ValueError) as exc:

@@ -38,6 +38,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from seawatch._jsonsafe import finite_or_none
 from seawatch.pipeline.summary import RunSummary
 
 __all__ = ["BATCH_FILE", "INDEX_FILE", "TASK_FILE", "BatchResult", "Engine", "RecordingTask",
@@ -253,18 +254,8 @@ def write_json(path: Path, data: Any) -> None:
     """``data`` as indented JSON (NaN/inf as null), written to a temporary file and renamed."""
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(_finite(data), indent=1, default=str) + "\n", encoding="utf-8")
+    tmp.write_text(json.dumps(finite_or_none(data), indent=1, default=str) + "\n", encoding="utf-8")
     tmp.replace(path)
-
-
-def _finite(value: Any) -> Any:
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: _finite(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_finite(v) for v in value]
-    return value
 
 
 def summary_row(summary: RunSummary) -> dict[str, Any]:

@@ -34,8 +34,7 @@ def degraded_sensors(run: Run, cameras: dict[str, dict[str, Any]]) -> list[Degra
         if name not in stats.messages:
             out.append(DegradedSensor(sensor=name, reason="no message in the recording"))
             continue
-        gap = stats.silent_ns(name, run.first_stamp, run.stream_stamp) if run.stream_stamp is not None \
-            else int(stats.longest_gap_ns[name])
+        gap = stats.silent_ns(name, run.first_stamp, run.stream_stamp)
         if gap > SILENT_PERIODS * 1e9 / cfg.rate_hz + 1e9:
             out.append(DegradedSensor(sensor=name, reason=f"silent for {gap * 1e-9:.1f} s",
                                       longest_gap_s=round(gap * 1e-9, 3)))

@@ -202,6 +202,8 @@ class Run:
         self.types = {s.name: s.type for s in config.sensors}
         self.origin_warnings: list[str] = []
         self.plane: LocalTangentPlane | None = None
+        self.chain_context: ChainContext | None = None  # both get the plane when the frame is anchored
+        self.run_context: RunContext | None = None
         self.local_origin: dict[str, Any] = {}
         if self.scenario is not None or config.pipeline.local_origin == "config":
             source = "simulated scenario" if self.scenario is not None else "config"
@@ -395,7 +397,7 @@ class Run:
         plane = self.plane = LocalTangentPlane(latitude_deg, longitude_deg, altitude_m)
         self.local_origin = {"source": source, "latitude_deg": latitude_deg, "longitude_deg": longitude_deg,
                              "altitude_m": altitude_m}
-        for context in (getattr(self, "chain_context", None), getattr(self, "run_context", None)):
+        for context in (self.chain_context, self.run_context):
             if context is not None:
                 context.plane = plane
         return plane

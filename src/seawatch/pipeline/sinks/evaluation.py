@@ -28,7 +28,6 @@ class EvaluationSink(Sink):
             {s.name: float(getattr(s, "max_range_m", 100.0)) for s in config.sensors
              if s.type in ("lidar", "mmwave_radar")},
             detect_scale=self.detect_scale)
-        self.types = {s.name: s.type for s in config.sensors}
 
     def on_truth(self, event: TruthEvent) -> None:
         message = event.message

@@ -352,14 +352,20 @@ def camera_info_to_ros(camera: CameraConfig, stamp_ns: int, frame_id: str):
 
 
 def camera_info_from_ros(msg) -> dict[str, Any]:
-    """A ``CameraInfo`` as a plain dict: width, height, K (3x3), D, P (3x4), distortion model."""
+    """A ``CameraInfo`` as a plain dict: width, height, K (3x3), D, P (3x4), distortion model.
+    ROS 1 spells the matrices ``K``, ``D``, ``P``; ROS 2 ``k``, ``d``, ``p``."""
+
+    def matrix(name: str) -> np.ndarray:
+        return np.asarray(getattr(msg, name, None) if hasattr(msg, name) else getattr(msg, name.upper()),
+                          np.float64)
+
     return {
         "frame_id": msg.header.frame_id,
         "width": int(msg.width),
         "height": int(msg.height),
-        "K": np.asarray(msg.k, np.float64).reshape(3, 3),
-        "D": np.asarray(msg.d, np.float64).copy(),
-        "P": np.asarray(msg.p, np.float64).reshape(3, 4),
+        "K": matrix("k").reshape(3, 3),
+        "D": matrix("d").copy(),
+        "P": matrix("p").reshape(3, 4),
         "distortion_model": str(msg.distortion_model),
     }
 

@@ -116,6 +116,7 @@ def build_summary(run: Run) -> RunSummary:
             detect_scale=camera_settings.detect_scale, horizon_method=camera_settings.horizon_method,
             reflection_removal=camera_settings.reflection_removal, execution=run.execution),
         local_origin=dict(run.local_origin),
+        recording=list(run.recording_notes),
         warnings=[*run.origin_warnings, *list(source.warnings)[:50]],
         not_yet=[*run.not_yet, _NOT_YET],
     )

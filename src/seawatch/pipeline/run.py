@@ -52,6 +52,7 @@ from seawatch.pipeline.chains import (
 from seawatch.pipeline.events import NavEvent, RunContext, Sink, TickEvent, TruthEvent
 from seawatch.pipeline.execution import execution_mode
 from seawatch.pipeline.summary import RunSummary
+from seawatch.pipeline.recording import adopt_recording, load_recording
 from seawatch.types import NavState
 
 __all__ = ["RunError", "RunOptions", "RunResult", "StageTimer", "process_bag", "SCORING_RANGE_M"]
@@ -168,27 +169,6 @@ class StageTimer:
             self.add(stage, time.perf_counter() - t0)
 
 
-def _load(bag: Path, config: SeawatchConfig | None, topic_map):
-    """The platform config (given, or embedded in a seawatch bag) and the scenario, if any."""
-    from seawatch.io.bag import BagError, BagReader
-
-    scenario = embedded = None
-    reader = None
-    try:
-        reader = BagReader(bag, config, topic_map, truth=False)
-        scenario, embedded = reader.read_embedded()
-    except BagError as exc:
-        if config is None:
-            raise ValueError(f"{exc}; pass the platform config with --config") from None
-        if reader is None:  # not a bag at all
-            raise
-    if config is None:
-        if embedded is None:
-            raise ValueError(f"{bag}: holds no seawatch platform config; pass the platform config with --config")
-        config = embedded
-    return config, scenario, reader
-
-
 class Run:
     """One run over one recording; use :func:`process_bag`. See the module docstring."""
 
@@ -196,9 +176,11 @@ class Run:
                  topic_map: dict[str, str] | None, overrides: dict[str, Any] | None):
         self.wall_start = time.perf_counter()
         self.bag, self.options, self.topic_map = Path(bag), options, topic_map
-        config, self.scenario, self.reader = _load(self.bag, config, topic_map)
-        self.config = config = with_overrides(config, overrides or {}, "run options")
+        config, self.scenario, self.reader = load_recording(self.bag, config, topic_map)
+        config = with_overrides(config, overrides or {}, "run options")
         _check_topic_map(config, topic_map)
+        config, self.recording_notes = adopt_recording(self.bag, config, topic_map, self.scenario)
+        self.config = config
         self.types = {s.name: s.type for s in config.sensors}
         self.origin_warnings: list[str] = []
         self.plane: LocalTangentPlane | None = None

@@ -111,6 +111,9 @@ class RunSummary(_Record):
     local_origin: dict[str, Any] = Field(
         default_factory=dict, description="the local ENU frame: source (first GNSS fix, config, "
         "simulated scenario) and its latitude_deg, longitude_deg, altitude_m")
+    recording: list[str] = Field(
+        default_factory=list, description="what a foreign recording set (camera intrinsics from CameraInfo, "
+        "mounts from /tf_static, the own-ship topic) and what stays the preset's")
     warnings: list[str] = Field(default_factory=list)
     not_yet: list[str] = Field(default_factory=list)
     outputs: list[str] = Field(default_factory=list)

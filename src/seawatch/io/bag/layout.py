@@ -91,9 +91,18 @@ class BagLayout:
                     own = config.sensor(name).topic
                     self._topics[(name, role)] = f"{own}/{'camera_info' if role == 'camera_info' else 'vel'}"
         self._by_topic: dict[str, tuple[str, str]] = {t: k for k, t in self._topics.items()}
-        for topic, name in (topic_map or {}).items():
+        remapped = topic_map or {}
+        for topic, name in remapped.items():
             role = self._by_topic.get(topic, ("", ""))[1]
+            roles = _ROLES.get(self._sensor_types.get(name, ""), ())
+            if not role and roles:
+                role = roles[0]  # a remapped topic carries the sensor's own data
             self._by_topic[topic] = (name, role)
+            if role == "image":  # its CameraInfo is the sibling, as for the config's own topic
+                info = _sibling(topic, "camera_info")
+                if info not in remapped and info not in main:
+                    self._by_topic[info] = (name, "camera_info")
+                    self._topics[(name, "camera_info")] = info
 
     def topic(self, sensor: str, role: str) -> str:
         return self._topics.get((sensor, role), f"/{sensor}/{role}")

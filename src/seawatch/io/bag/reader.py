@@ -15,6 +15,7 @@ import warnings
 from collections import Counter
 from collections.abc import Callable, Collection, Generator, Iterator
 from contextlib import closing
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +30,7 @@ from seawatch.io import rosmsgs
 from seawatch.io.bag.errors import BagError, BagWarning
 from seawatch.io.bag.layout import METADATA_NAME, SCENARIO_TOPIC, BagLayout
 from seawatch.io.bag.messages import Truth, TruthMask, UndecodedFrame, image_header_ok
+from seawatch.io.bag.navsources import NmeaNav, PoseNav
 from seawatch.io.bag.routing import STRING, Route, Router
 from seawatch.io.bag.sources import BagEvents
 from seawatch.types import AisSentence, CameraFrame, PointCloud
@@ -41,6 +43,9 @@ EMBEDDED_WINDOW_NS = 2_000_000_000
 
 #: a velocity or an IMU attitude older than this (ns) is not merged into a GNSS fix
 _MERGE_WINDOW_NS = 1_000_000_000
+
+#: ``/tf`` messages read for sensor mounts before the topic is skipped
+_DYNAMIC_TF_MESSAGES = 200
 
 
 class BagReader:
@@ -156,6 +161,9 @@ class BagReader:
         self._router = Router(BagLayout(self.config, self.topic_map), self.topic_map, self.truth, self.sensors)
         self._velocity: dict[str, Any] = {}  # gnss sensor ("" = any) -> latest TwistStamped
         self._attitude = AttitudeMerge(self._mount_rpy, _MERGE_WINDOW_NS)  # IMU attitude for the GNSS fixes
+        self._pose_nav: PoseNav | None = None  # Odometry / PoseStamped own ship, at the config's origin
+        self._nmea_nav = NmeaNav()
+        self._dynamic_tf = 0
 
     # -- sources ---------------------------------------------------------------------------
     def _events(self) -> Generator[tuple, None, None]:
@@ -193,10 +201,14 @@ class BagReader:
             elif kind == "ais":
                 yield AisSentence(rosmsgs.stamp_from_ros(msg.header.stamp), route.sensor,
                                   msg.header.frame_id or route.sensor, msg.sentence)
+            elif kind in ("odometry", "pose", "nmea"):
+                nav = self._other_nav(kind, route.sensor, msg)
+                if nav is not None:
+                    yield nav
             elif kind == "camera_info":
-                self.camera_info[route.sensor] = rosmsgs.camera_info_from_ros(msg)
+                self.camera_info.setdefault(route.sensor, rosmsgs.camera_info_from_ros(msg))
             elif kind == "tf":
-                self._static_tf(msg)
+                self._transforms(msg, static=route.sensor == "static", topic=topic)
             elif kind == "scenario":
                 self._scenario_message(msg.data)
             elif kind == "truth" and self.truth:
@@ -242,11 +254,38 @@ class BagReader:
         except KeyError:
             return None
 
-    def _static_tf(self, msg) -> None:
+    def _transforms(self, msg, static: bool, topic: str) -> None:
+        """``/tf_static`` transforms, and the first value of each transform on ``/tf`` (where some
+        recordings publish their sensor mounts); ``/tf_static`` wins. After
+        ``_DYNAMIC_TF_MESSAGES`` messages ``/tf`` is no longer deserialised (the vessel pose on it
+        is known from the navigation topics)."""
         for tf in msg.transforms:
             t, q = tf.transform.translation, tf.transform.rotation
             transform = RigidTransform.from_quaternion_xyzw([q.x, q.y, q.z, q.w], [t.x, t.y, t.z])
-            self.static_transforms[tf.child_frame_id] = (tf.header.frame_id, transform)
+            if static or tf.child_frame_id not in self.static_transforms:
+                self.static_transforms[tf.child_frame_id] = (tf.header.frame_id, transform)
+        if not static:
+            self._dynamic_tf += 1
+            if self._dynamic_tf >= _DYNAMIC_TF_MESSAGES:
+                self._router.retire(topic)
+
+    def _other_nav(self, kind: str, sensor: str, msg):
+        """A :class:`NavState` from ``Odometry``, ``PoseStamped`` or an NMEA sentence (see
+        :mod:`.navsources`); ``None`` for a sentence that is not a position."""
+        if kind == "nmea":
+            stamp = rosmsgs.stamp_from_ros(msg.header.stamp)
+            nav = self._nmea_nav.feed(msg.sentence, stamp, sensor, msg.header.frame_id)
+            rpy, att_cov = self._attitude.at(stamp) if nav is not None else (None, None)
+            if nav is not None and rpy is not None:  # an IMU's roll and pitch; the NMEA heading stays
+                nav = replace(nav, roll=rpy[0], pitch=rpy[1], attitude_covariance=att_cov)
+            return nav
+        if self._pose_nav is None:
+            if self.config is None:
+                raise ValueError(f"{kind} gives a metric pose: a platform config with an origin is needed "
+                                 "to place it on the globe")
+            o = self.config.origin
+            self._pose_nav = PoseNav((o.latitude_deg, o.longitude_deg, o.altitude_m))
+        return self._pose_nav.from_odometry(msg, sensor) if kind == "odometry" else self._pose_nav.from_pose(msg, sensor)
 
     # -- embedded scenario and config ------------------------------------------------------
     def _metadata(self, name: str, data: dict[str, str]) -> None:

@@ -2,7 +2,7 @@
 
 A :class:`Router` gives each ``(topic, message type)`` one :class:`Route` (worked out once per
 topic): the conversion (``image``, ``camera_info``, ``cloud``, ``radar``, ``imu``, ``gnss``,
-``gnss_vel``, ``ais``, ``tf``, ``truth``, ``mask``, ``scenario``; ``imu_attitude`` for an IMU
+``gnss_vel``, ``odometry``, ``pose``, ``nmea`` (own-ship NMEA sentences), ``ais``, ``tf``, ``truth``, ``mask``, ``scenario``; ``imu_attitude`` for an IMU
 whose samples only feed the attitude merged into GNSS fixes; ``ignore``) and the sensor, from
 the :class:`~seawatch.io.bag.layout.BagLayout`, ``topic_map`` and the message type, narrowed
 by the reader's ``truth`` and ``sensors`` filters. ``None``: a topic with a message type that
@@ -37,12 +37,15 @@ _CONVERTIBLE = {
     "sensor_msgs/msg/Imu": "imu",
     "sensor_msgs/msg/NavSatFix": "gnss",
     "geometry_msgs/msg/TwistStamped": "gnss_vel",
+    "nav_msgs/msg/Odometry": "odometry",
+    "geometry_msgs/msg/PoseStamped": "pose",
     rosmsgs.SENTENCE_TYPE: "ais",
     "tf2_msgs/msg/TFMessage": "tf",
 }
 
 #: conversions that yield (or keep) one sensor's data: what ``sensors=`` filters
-_SENSOR_KINDS = frozenset({"image", "camera_info", "cloud", "radar", "imu", "gnss", "ais"})
+_SENSOR_KINDS = frozenset({"image", "camera_info", "cloud", "radar", "imu", "gnss", "odometry", "pose", "nmea",
+                           "ais"})
 
 
 @dataclass
@@ -68,6 +71,10 @@ class Router:
         if topic not in self._routes:
             self._routes[topic] = self._new_route(topic, msgtype)
         return self._routes[topic]
+
+    def retire(self, topic: str) -> None:
+        """Stop converting ``topic`` (its messages are counted and skipped from now on)."""
+        self._routes[topic] = Route("ignore", "")
 
     def _new_route(self, topic: str, msgtype: str) -> Route | None:
         route = self._base_route(topic, msgtype)
@@ -96,12 +103,16 @@ class Router:
         convert = _CONVERTIBLE.get(msgtype)
         if convert is None:
             return None
-        if convert == "tf" and topic != TF_STATIC_TOPIC:
-            return Route("ignore", "")  # the vessel pose is known data, not converted
+        if convert == "tf":
+            # /tf_static, and the sensor mounts a recording publishes on /tf (first value kept)
+            return Route("tf", "static" if topic == TF_STATIC_TOPIC else "dynamic")
         found = self.layout.lookup(topic)
         if convert == "gnss_vel":
             # a TwistStamped is a GNSS velocity only where the layout says so or it is a ".../vel"
             if found and found[1] == "gnss_vel":
                 return Route("gnss_vel", found[0])
             return Route("gnss_vel", "") if topic.rsplit("/", 1)[-1] == "vel" else None
-        return Route(convert, found[0] if found else self.topic_map.get(topic, topic))
+        sensor = found[0] if found else self.topic_map.get(topic, topic)
+        if convert == "ais" and self.layout.sensor_type(sensor) == "gnss":
+            return Route("nmea", sensor)  # NMEA sentences of the own ship's GNSS/compass
+        return Route(convert, sensor)

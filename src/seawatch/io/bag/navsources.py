@@ -1,0 +1,228 @@
+"""Own-ship navigation from the message types a stranger's recording may carry.
+
+A seawatch bag carries ``sensor_msgs/NavSatFix`` (+ ``TwistStamped`` velocity, ``Imu``
+attitude); the reader merges those (:mod:`.reader`). Other recordings give the own ship as
+
+* ``nav_msgs/Odometry``: pose in ``header.frame_id`` (``odom`` or ``map``: ENU by REP 105) and
+  twist in ``child_frame_id`` (the body, REP 103);
+* ``geometry_msgs/PoseStamped``: pose only; the velocity is the difference of successive poses;
+* ``nmea_msgs/Sentence`` with NMEA 0183 (``GGA``, ``RMC``, ``GLL`` give the position; ``RMC`` and
+  ``VTG`` speed and course; ``HDT``, ``THS`` and ``HDG`` heading), parsed and checksum-checked by
+  pynmea2.
+
+Odometry and poses are metric: they become geodetic :class:`~seawatch.types.NavState` through a
+local tangent plane at the platform config's origin (the only geodetic reference such a
+recording has; the run says so). NMEA is geodetic already.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from seawatch.geometry.geodesy import LocalTangentPlane
+from seawatch.geometry.transforms import RigidTransform
+from seawatch.io import rosmsgs
+from seawatch.types import NavState
+
+__all__ = ["NmeaNav", "PoseNav", "nav_source_name"]
+
+#: message type -> how the run names it when it says where the own ship comes from
+_SOURCE_NAMES = {
+    "sensor_msgs/msg/NavSatFix": "NavSatFix",
+    "nav_msgs/msg/Odometry": "Odometry",
+    "geometry_msgs/msg/PoseStamped": "PoseStamped",
+    rosmsgs.SENTENCE_TYPE: "NMEA 0183 (nmea_msgs/Sentence)",
+}
+
+#: knots -> m/s
+_KNOT = 1852.0 / 3600.0
+
+
+def nav_source_name(msgtype: str) -> str | None:
+    """A human name of an own-ship message type, ``None`` for a type that is not one."""
+    return _SOURCE_NAMES.get(msgtype)
+
+
+@dataclass
+class PoseNav:
+    """``Odometry`` / ``PoseStamped`` -> :class:`NavState` at ``origin`` (lat, lon, alt in degrees, m).
+
+    A pose without twist gets the velocity of the difference with the previous pose of the same
+    sensor (zero for the first one)."""
+
+    origin: tuple[float, float, float]
+    _plane: LocalTangentPlane | None = None
+    _previous: dict[str, tuple[int, np.ndarray]] = field(default_factory=dict)
+
+    def _geodetic(self, xyz: np.ndarray) -> tuple[float, float, float]:
+        if self._plane is None:
+            self._plane = LocalTangentPlane(*self.origin)
+        lat, lon, alt = self._plane.enu_to_geodetic(float(xyz[0]), float(xyz[1]), float(xyz[2]))
+        return float(lat), float(lon), float(alt)
+
+    def from_odometry(self, msg: Any, sensor: str) -> NavState:
+        pose = msg.pose.pose
+        nav_from_body, stamp, xyz = self._pose(pose, msg.header)
+        lin = msg.twist.twist.linear
+        ang = msg.twist.twist.angular
+        # twist is in child_frame_id (the body): rotate it into the ENU world frame
+        velocity = nav_from_body.rotation.apply([lin.x, lin.y, lin.z])
+        self._previous[sensor] = (stamp, xyz)
+        cov = np.asarray(msg.pose.covariance, float).reshape(6, 6)
+        return self._navstate(stamp, sensor, msg.header.frame_id, xyz, nav_from_body, velocity,
+                              [ang.x, ang.y, ang.z], cov)
+
+    def from_pose(self, msg: Any, sensor: str) -> NavState:
+        nav_from_body, stamp, xyz = self._pose(msg.pose, msg.header)
+        velocity = np.zeros(3)
+        prev = self._previous.get(sensor)
+        if prev is not None and stamp > prev[0]:
+            velocity = (xyz - prev[1]) / ((stamp - prev[0]) * 1e-9)
+        self._previous[sensor] = (stamp, xyz)
+        return self._navstate(stamp, sensor, msg.header.frame_id, xyz, nav_from_body, velocity, [0.0, 0.0, 0.0],
+                              None)
+
+    @staticmethod
+    def _pose(pose: Any, header: Any) -> tuple[RigidTransform, int, np.ndarray]:
+        p, q = pose.position, pose.orientation
+        xyz = np.array([p.x, p.y, p.z], float)
+        if not np.all(np.isfinite(xyz)):
+            raise ValueError(f"pose position is not finite: {xyz.tolist()}")
+        quat = [q.x, q.y, q.z, q.w]
+        if not np.all(np.isfinite(quat)) or np.linalg.norm(quat) < 1e-6:
+            raise ValueError(f"pose orientation is not a rotation: {quat}")
+        return RigidTransform.from_quaternion_xyzw(quat, xyz), rosmsgs.stamp_from_ros(header.stamp), xyz
+
+    def _navstate(self, stamp: int, sensor: str, frame_id: str, xyz: np.ndarray, nav_from_body: RigidTransform,
+                  velocity: Any, angular: Any, cov6: np.ndarray | None) -> NavState:
+        lat, lon, alt = self._geodetic(xyz)
+        roll, pitch, yaw = nav_from_body.rpy()
+        position_cov = attitude_cov = None
+        if cov6 is not None and np.all(np.isfinite(cov6)) and np.any(cov6):
+            position_cov, attitude_cov = cov6[:3, :3].copy(), cov6[3:, 3:].copy()
+        return NavState(stamp, sensor, frame_id or "map", lat, lon, alt, roll, pitch, yaw,
+                        np.asarray(velocity, float), np.asarray(angular, float), position_cov, attitude_cov)
+
+
+@dataclass
+class NmeaNav:
+    """NMEA 0183 own-ship sentences -> :class:`NavState` (one per position sentence).
+
+    Heading (HDT/THS, else HDG without variation) and speed/course (RMC/VTG) are merged into
+    the next position; a heading or speed older than ``max_age_ns`` is not. Sentences that fail
+    their checksum or do not parse are counted in ``bad``; other talkers' sentences (depth,
+    wind...) in ``ignored``."""
+
+    max_age_ns: int = 1_000_000_000
+    bad: int = 0
+    ignored: int = 0
+    _heading: tuple[int, float] | None = None  # (stamp, yaw ENU rad)
+    _velocity: tuple[int, float, float] | None = None  # (stamp, speed m/s, course rad clockwise from N)
+
+    def feed(self, text: str, stamp: int, sensor: str, frame_id: str) -> NavState | None:
+        import pynmea2
+
+        text = text.strip()
+        try:
+            msg = pynmea2.parse(text, check=True)
+        except pynmea2.SentenceTypeError:
+            if _ths_heading(text) is not None:  # pynmea2 has no THS: checked and read here
+                self._set_heading(stamp, _ths_heading(text))
+            else:
+                self.ignored += 1
+            return None
+        except (pynmea2.ParseError, pynmea2.ChecksumError, ValueError, AttributeError):
+            self.bad += 1
+            return None
+        kind = getattr(msg, "sentence_type", "")
+        try:
+            if kind in ("HDT", "HDG"):
+                self._heading_from(msg, kind, stamp)
+                return None
+            if kind in ("RMC", "VTG"):
+                self._velocity_from(msg, kind, stamp)
+            if kind in ("GGA", "RMC", "GLL"):
+                return self._position(msg, kind, stamp, sensor, frame_id)
+        except (ValueError, TypeError) as exc:
+            raise ValueError(f"NMEA {kind} sentence unusable ({exc}): {text!r}") from None
+        if kind not in ("RMC", "VTG"):
+            self.ignored += 1
+        return None
+
+    def _set_heading(self, stamp: int, heading_deg: float | None) -> None:
+        if heading_deg is not None and math.isfinite(heading_deg):
+            self._heading = (stamp, _yaw_from_bearing(math.radians(heading_deg)))
+
+    def _heading_from(self, msg: Any, kind: str, stamp: int) -> None:
+        if msg.heading in (None, ""):
+            return
+        value = float(msg.heading)
+        if kind == "HDG":  # magnetic: true only with the variation the sentence gives
+            if msg.variation in (None, ""):
+                return
+            for amount, direction in ((msg.deviation, msg.dev_dir), (msg.variation, msg.var_dir)):
+                if amount not in (None, ""):
+                    value += float(amount) * (-1.0 if direction == "W" else 1.0)
+        self._set_heading(stamp, value)
+
+    def _velocity_from(self, msg: Any, kind: str, stamp: int) -> None:
+        if kind == "RMC":
+            if getattr(msg, "status", "A") != "A":
+                return
+            speed, course = msg.spd_over_grnd, msg.true_course
+        else:
+            speed, course = msg.spd_over_grnd_kts, msg.true_track
+        if speed in (None, ""):
+            return
+        course = 0.0 if course in (None, "") else float(course)
+        self._velocity = (stamp, float(speed) * _KNOT, math.radians(course))
+
+    def _position(self, msg: Any, kind: str, stamp: int, sensor: str, frame_id: str) -> NavState | None:
+        if kind == "GGA" and int(msg.gps_qual or 0) == 0:
+            return None  # no fix
+        if kind in ("RMC", "GLL") and getattr(msg, "status", "A") != "A":
+            return None
+        if msg.lat in (None, "") or msg.lon in (None, ""):
+            return None
+        lat, lon = float(msg.latitude), float(msg.longitude)
+        alt = float(msg.altitude) if kind == "GGA" and msg.altitude not in (None, "") else 0.0
+        yaw = 0.0
+        if self._heading is not None and stamp - self._heading[0] <= self.max_age_ns:
+            yaw = self._heading[1]
+        velocity = np.zeros(3)
+        if self._velocity is not None and stamp - self._velocity[0] <= self.max_age_ns:
+            _, speed, course = self._velocity
+            velocity = np.array([speed * math.sin(course), speed * math.cos(course), 0.0])
+            if self._heading is None:  # no compass: the course is the best heading there is
+                yaw = _yaw_from_bearing(course) if speed > 0.5 else yaw
+        return NavState(stamp, sensor, frame_id or sensor, lat, lon, alt, 0.0, 0.0, yaw, velocity)
+
+
+def _ths_heading(text: str) -> float | None:
+    """The true heading (degrees) of a valid ``$--THS`` sentence, ``None`` for anything else."""
+    import pynmea2
+
+    body, _, given = text.lstrip("$").partition("*")
+    if len(body) < 5 or body[2:5] != "THS" or not given:
+        return None
+    try:
+        if int(given[:2], 16) != pynmea2.NMEASentence.checksum(body):
+            return None
+    except ValueError:
+        return None
+    fields = body.split(",")
+    if len(fields) < 3 or fields[2] == "V" or fields[1] == "":  # mode V: not valid
+        return None
+    try:
+        return float(fields[1])
+    except ValueError:
+        return None
+
+
+def _yaw_from_bearing(bearing: float) -> float:
+    """ENU yaw (counter-clockwise from east) of a bearing clockwise from true north."""
+    return math.remainder(math.pi / 2.0 - bearing, 2.0 * math.pi)

@@ -237,6 +237,11 @@ class PipelineConfig(StrictModel):
         "order; a message older than what was already released is dropped and counted as late "
         "(0: no buffering, every message older than its sensor's last one is late)",
     )
+    clock_jump_s: NonNegativeFloat = Field(
+        5.0,
+        description="a message older than the newest by more than this is a backward jump of the "
+        "recording's clock: the stream is re-anchored after it and the jump counted (0: off)",
+    )
     on_stage_error: Literal["skip", "raise"] = Field(
         "skip", description="skip: count the error and drop the message; raise: stop the run"
     )

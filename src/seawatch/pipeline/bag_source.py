@@ -204,7 +204,7 @@ def _child_main(argv) -> None:
     try:
         config = parse_config(args["config"], f"{args['path']} (config)") if args["config"] is not None else None
         gate = CameraGate(args["rate_hz"], args["expect_nav"])
-        guard = IntakeGuard(args["reorder_tolerance_s"], args["known_sensors"])
+        guard = IntakeGuard(args["reorder_tolerance_s"], args["known_sensors"], args["clock_jump_s"])
         cameras, truths = frozenset(args["camera_sensors"]), frozenset(args["truth_sensors"])
         reader, messages = _reader(args["path"], config, args["topic_map"], gate, guard, cameras, truths)
         batch: list = []
@@ -235,7 +235,7 @@ class BagSource:
 
     def __init__(self, path, config, topic_map, mode: str, rate_hz: float, expect_nav: bool,
                  camera_sensors, truth_sensors, reorder_tolerance_s: float = 0.0,
-                 known_sensors: Iterable[str] | None = None):
+                 known_sensors: Iterable[str] | None = None, clock_jump_s: float = 5.0):
         if mode not in ("process", "thread", "inline"):
             raise ValueError(f"reader mode: expected process, thread or inline, got {mode!r}")
         self.path, self.config, self.topic_map, self.mode = path, config, topic_map, mode
@@ -243,6 +243,7 @@ class BagSource:
         self.camera_sensors = frozenset(camera_sensors)
         self.truth_sensors = frozenset(truth_sensors)
         self.reorder_tolerance_s = float(reorder_tolerance_s)
+        self.clock_jump_s = float(clock_jump_s)
         self.known_sensors = None if known_sensors is None else sorted(known_sensors)
         self.intake = IntakeStats()
         self.stats: dict[str, Any] = {}
@@ -255,7 +256,7 @@ class BagSource:
             yield from self._from_process()
             return
         gate = CameraGate(self.rate_hz, self.expect_nav)
-        guard = IntakeGuard(self.reorder_tolerance_s, self.known_sensors)
+        guard = IntakeGuard(self.reorder_tolerance_s, self.known_sensors, self.clock_jump_s)
         self.intake = guard.stats
         reader, source = _reader(self.path, self.config, self.topic_map, gate, guard, self.camera_sensors,
                                  self.truth_sensors)
@@ -276,6 +277,7 @@ class BagSource:
         args = {"path": str(self.path), "topic_map": self.topic_map, "rate_hz": self.rate_hz,
                 "expect_nav": self.expect_nav, "camera_sensors": sorted(self.camera_sensors),
                 "truth_sensors": sorted(self.truth_sensors), "reorder_tolerance_s": self.reorder_tolerance_s,
+                "clock_jump_s": self.clock_jump_s,
                 "known_sensors": self.known_sensors,
                 "config": None if self.config is None else self.config.model_dump(mode="json")}
         # a fresh interpreter (not multiprocessing): nothing of the caller's __main__ is re-run

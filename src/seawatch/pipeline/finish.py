@@ -93,6 +93,7 @@ def build_summary(run: Run) -> RunSummary:
         if main_cpu > 0 else None,
         messages=dict(stats.messages),
         late_messages=dict(stats.late),
+        clock_jumps=list(stats.clock_jumps),
         duplicate_messages=dict(stats.duplicates),
         unrouted_messages=dict(stats.unrouted),
         detections=dict(run.detections),

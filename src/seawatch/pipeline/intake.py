@@ -8,7 +8,13 @@ message at once. Per sensor and message kind it drops and counts
 * a **duplicate**: the same stamp as the last one released;
 * a **late** message: older than the last one released (it cannot be put back in order);
 
-and per sensor it counts every message received, messages of sensors the platform config does
+A **clock jump** -- a message older than the newest one by more than ``clock_jump_s``, as when
+the recording computer's clock is stepped back by NTP or GNSS time -- is not a late message: the
+guard shifts it and every later message forward so that the stream goes on just after the newest
+stamp seen (``offset_ns``), and records the jump (``clock_jumps``: where, how far back). Without
+that, the rest of such a recording would be dropped as late and its sensors called silent.
+
+Per sensor it counts every message received, messages of sensors the platform config does
 not know (**unrouted**, dropped), the first and last stamp and the longest **gap** between two
 accepted messages (a sensor that falls silent). Ground-truth messages (``kind`` starting with
 ``truth``) are ordered with the data, so that scoring sees the trackers as they were at the
@@ -20,6 +26,7 @@ them into ``summary.json``.
 
 from __future__ import annotations
 
+import dataclasses
 import heapq
 import itertools
 from collections import Counter
@@ -41,6 +48,7 @@ class IntakeStats:
     first_seen_ns: dict[str, int] = field(default_factory=dict)
     last_seen_ns: dict[str, int] = field(default_factory=dict)
     longest_gap_ns: Counter = field(default_factory=Counter)
+    clock_jumps: list[dict[str, Any]] = field(default_factory=list)
 
     def silent_ns(self, sensor: str, first_stamp_ns: int | None, last_stamp_ns: int | None) -> int:
         """The longest time ``sensor`` was silent, counting the start and the end of the stream."""
@@ -49,6 +57,19 @@ class IntakeStats:
             gap = max(gap, self.first_seen_ns[sensor] - first_stamp_ns,
                       last_stamp_ns - self.last_seen_ns[sensor])
         return gap
+
+
+#: after a clock jump the stream goes on this long after the newest stamp seen (ns)
+_AFTER_JUMP_NS = 1_000_000
+
+
+def _restamp(message: Any, offset_ns: int) -> Any:
+    """``message`` with its stamps moved by ``offset_ns`` (a radar sweep's spoke stamps too)."""
+    changes: dict[str, Any] = {"stamp_ns": int(message.stamp_ns) + offset_ns}
+    spokes = getattr(message, "spoke_stamps_ns", None)
+    if spokes is not None:
+        changes["spoke_stamps_ns"] = spokes + offset_ns
+    return dataclasses.replace(message, **changes)
 
 
 def _is_truth(message: Any) -> bool:
@@ -61,9 +82,15 @@ class IntakeGuard:
     ``known_sensors``: the platform's sensor names (``None``: accept every name).
     """
 
-    def __init__(self, reorder_tolerance_s: float = 0.0, known_sensors: Iterable[str] | None = None):
+    def __init__(self, reorder_tolerance_s: float = 0.0, known_sensors: Iterable[str] | None = None,
+                 clock_jump_s: float = 5.0):
         if not reorder_tolerance_s >= 0:
             raise ValueError(f"reorder_tolerance_s: must be >= 0, got {reorder_tolerance_s}")
+        if not clock_jump_s >= 0:
+            raise ValueError(f"clock_jump_s: must be >= 0 (0: no jump detection), got {clock_jump_s}")
+        self.jump_ns = int(round(float(clock_jump_s) * 1e9))
+        self.offset_ns = 0  # added to every stamp since the last clock jump
+        self._newest_in: int | None = None  # newest (shifted) data stamp pushed
         self.tolerance_ns = int(round(float(reorder_tolerance_s) * 1e9))
         self.known = None if known_sensors is None else frozenset(known_sensors)
         self.stats = IntakeStats()
@@ -74,6 +101,7 @@ class IntakeGuard:
 
     def push(self, message: Any) -> list[Any]:
         """Take one message; return the messages released by it, in time order."""
+        message = self._clock(message)
         stamp = int(message.stamp_ns)
         if not self.tolerance_ns:
             return [message] if self._accept(message) else []
@@ -81,6 +109,23 @@ class IntakeGuard:
         if self._newest_ns is None or stamp > self._newest_ns:
             self._newest_ns = stamp
         return self._release(self._newest_ns - self.tolerance_ns)
+
+    def _clock(self, message: Any) -> Any:
+        """The message on the stream's clock: shifted by the jumps so far, a new jump detected.
+        Ground truth is stamped with the recording's log time, not the header clock: left as it is."""
+        if _is_truth(message):
+            return message
+        stamp = int(message.stamp_ns) + self.offset_ns
+        newest = self._newest_in
+        if self.jump_ns and newest is not None and stamp < newest - self.jump_ns:
+            shift = newest - stamp + _AFTER_JUMP_NS
+            self.offset_ns += shift
+            self.stats.clock_jumps.append({"sensor": message.sensor, "at_ns": newest,
+                                           "back_s": round((shift - _AFTER_JUMP_NS) / 1e9, 6)})
+            stamp += shift
+        if newest is None or stamp > newest:
+            self._newest_in = stamp
+        return _restamp(message, self.offset_ns) if self.offset_ns else message
 
     def flush(self) -> list[Any]:
         """Release everything still held (the end of the stream)."""

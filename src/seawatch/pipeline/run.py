@@ -306,7 +306,8 @@ class Run:
         truth = {"world", *cameras, *(s.name for s in self.config.sensors if s.type in ("lidar", "mmwave_radar"))}
         source = BagSource(self.bag, self.config, self.topic_map, self.reader_mode,
                            self.config.processing.camera.rate_hz, bool(self.config.sensors_of_type("gnss")),
-                           cameras, truth, self.config.pipeline.reorder_tolerance_s, self.types)
+                           cameras, truth, self.config.pipeline.reorder_tolerance_s, self.types,
+                           self.config.pipeline.clock_jump_s)
         self.source = source
         previous = _catch_sigterm()
         try:
@@ -426,8 +427,10 @@ class Run:
         self._flush_chains(stamp)
         t0 = time.perf_counter()
         try:
-            self.fused_now = self.fusion.update(
-                stamp, {n: tr.predicted(stamp, confirmed_only=True) for n, tr in self.trackers.items()})
+            tracks = {n: tr.predicted(stamp, confirmed_only=False) for n, tr in self.trackers.items()}
+            self.fused_now = self.fusion.update(  # tentative tracks: the obstacles in acquisition
+                stamp, {n: [t for t in ts if t.status == "confirmed"] for n, ts in tracks.items()},
+                tentative={n: [t for t in ts if t.status != "confirmed"] for n, ts in tracks.items()})
         except Exception as exc:  # noqa: BLE001
             self._error("fusion", exc, stamp)
             return
@@ -440,14 +443,15 @@ class Run:
             try:
                 obstacles = self.fusion.to_obstacles(stamp)
                 if self.wants_reports:
-                    numbers, lost = self.target_numbers.update([ob.obstacle_id for ob in obstacles])
+                    tentative = self.fusion.tentative_obstacles(stamp)
+                    numbers, lost = self.target_numbers.update([ob.obstacle_id for ob in [*obstacles, *tentative]])
                     ages, stale = self._input_ages(stamp)
                     report = obstacle_report(obstacles, stamp, "map", self.plane,  # set by the first fix
                                              ownship_position=self.pose.pose.translation,
                                              ownship_velocity=nav.velocity_enu, target_numbers=numbers, lost=lost,
                                              ownship_heading_rad=nav.yaw,
                                              max_speed_sigma_mps=self.config.tracking.report_max_speed_sigma_mps,
-                                             input_age_s=ages, stale=stale)
+                                             input_age_s=ages, stale=stale, tentative=tentative)
                     self.reports += 1
             except Exception as exc:  # noqa: BLE001
                 self._error("report", exc, stamp)

@@ -93,6 +93,9 @@ class RunSummary(_Record):
     late_messages: dict[str, int] = Field(default_factory=dict)
     duplicate_messages: dict[str, int] = Field(default_factory=dict)
     unrouted_messages: dict[str, int] = Field(default_factory=dict)
+    clock_jumps: list[dict[str, Any]] = Field(
+        default_factory=list, description="backward jumps of the recording's clock (pipeline.clock_jump_s): "
+        "sensor, at_ns (the stream stamp where it happened), back_s; later stamps are shifted past it")
     detections: dict[str, int] = Field(default_factory=dict)
     confirmed_tracks: dict[str, int] = Field(default_factory=dict)
     tracker_stats: dict[str, dict[str, int]] = Field(default_factory=dict)

@@ -1,6 +1,7 @@
 """seawatch: perception and collision avoidance for unmanned surface vehicles.
 
-See README.md for the quick start and docs/ARCHITECTURE.md for the design.
+See README.md for the quick start, docs/api.md for the Python API (``seawatch.open_recording``,
+``seawatch.Pipeline``, ``seawatch.simulate``) and docs/ARCHITECTURE.md for the design.
 """
 
 from importlib.metadata import PackageNotFoundError, version
@@ -10,4 +11,15 @@ try:
 except PackageNotFoundError:  # running from a source tree without installation
     __version__ = "0.0.0+unknown"
 
-__all__ = ["__version__"]
+__all__ = ["Pipeline", "Recording", "__version__", "open_recording", "simulate"]
+
+_API = ("Pipeline", "Recording", "open_recording", "simulate")
+
+
+def __getattr__(name: str):
+    """The API (:mod:`seawatch.api`) on first use: ``import seawatch`` stays light."""
+    if name in _API:
+        from seawatch import api
+
+        return getattr(api, name)
+    raise AttributeError(f"module 'seawatch' has no attribute {name!r}")

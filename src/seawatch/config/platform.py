@@ -255,6 +255,11 @@ class PipelineConfig(StrictModel):
         2.0, description="an obstacle report is marked stale when every ranging sensor has been "
         "silent this long (its empty obstacle list then does not mean 'clear')",
     )
+    withhold_after_s: PositiveFloat | None = Field(
+        10.0, description="once every ranging sensor has been silent this long, no obstacle report "
+        "is written (obstacles.jsonl, NMEA TTM/TLL) until one is heard again: silence downstream "
+        "rather than a report that looks clear; counted in summary.withheld_reports (null: never)",
+    )
     chains: dict[str, str] = Field(
         default_factory=dict,
         description="sensor name -> registered chain name (default: the chain of the sensor's "

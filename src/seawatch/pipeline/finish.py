@@ -100,6 +100,7 @@ def build_summary(run: Run) -> RunSummary:
         confirmed_tracks={n: len(tr.confirmed_tracks()) for n, tr in run.trackers.items()},
         tracker_stats={n: dict(tr.stats) for n, tr in run.trackers.items()},
         reports=run.reports,
+        withheld_reports=run.withheld_reports,
         camera={n: CameraStats(**s) for n, s in cameras.items()},
         reader={k: (dict(v) if isinstance(v, dict) else v) for k, v in source.stats.items()},
         stage_seconds={k: round(v, 4) for k, v in sorted(timer.seconds.items())},

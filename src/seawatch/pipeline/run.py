@@ -31,8 +31,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections import Counter, defaultdict
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -41,6 +40,14 @@ import numpy as np
 from seawatch.config import SeawatchConfig, with_overrides
 from seawatch.eval.online import SCORING_RANGE_M
 from seawatch.geometry.geodesy import LocalTangentPlane
+from seawatch.pipeline._guards import (
+    Terminated,
+    catch_sigterm,
+    check_topic_map,
+    nothing_mapped,
+    restore_sigterm,
+)
+from seawatch.pipeline._runparts import ReportCollector, RunResult, StageTimer, StreamSource
 from seawatch.pipeline.chains import (
     ChainContext,
     ChainOutput,
@@ -52,7 +59,6 @@ from seawatch.pipeline.chains import (
 from seawatch.pipeline.events import NavEvent, RunContext, Sink, TickEvent, TruthEvent
 from seawatch.pipeline.execution import execution_mode
 from seawatch.pipeline.summary import RunSummary
-from seawatch.pipeline.recording import adopt_recording, load_recording
 from seawatch.types import NavState
 
 __all__ = ["RunError", "RunOptions", "RunResult", "StageTimer", "process_bag", "SCORING_RANGE_M"]
@@ -62,8 +68,6 @@ class RunError(RuntimeError):
     """The run could not read its input to the end; ``summary.json`` says what was done."""
 
 
-class _Terminated(KeyboardInterrupt):
-    """SIGTERM, turned into the same clean stop as SIGINT."""
 
 #: a configured origin farther than this from the recording's first fix is warned about (m)
 ORIGIN_WARNING_M = 10_000.0
@@ -109,78 +113,34 @@ class RunOptions:
             raise ValueError(f"samples: must be >= 0, got {self.samples}")
 
 
-@dataclass
-class RunResult:
-    """What :func:`process_bag` returns; the numbers are in :attr:`summary`."""
-
-    bag: Path
-    summary: RunSummary
-    simulated_s: float
-    process_wall_s: float
-    record: Any = None
-    out_dir: Path | None = None
-    record_wall_s: float = 0.0
-    warnings: list[str] = field(default_factory=list)
-    truth_times: int = 0
-
-    @property
-    def real_time_factor(self) -> float:
-        """Stream seconds processed per wall second."""
-        wall = self.process_wall_s
-        return self.summary.stream_seconds / wall if wall > 0 else float("nan")
-
-    @property
-    def scores(self) -> dict[str, dict]:
-        return self.summary.scores
-
-    @property
-    def messages(self) -> dict[str, int]:
-        return self.summary.messages
-
-    @property
-    def detections(self) -> dict[str, int]:
-        return self.summary.detections
-
-    @property
-    def confirmed_tracks(self) -> dict[str, int]:
-        return self.summary.confirmed_tracks
-
-    @property
-    def reports(self) -> int:
-        return self.summary.reports
-
-
-class StageTimer:
-    """Wall seconds and calls per stage name (``"lidar/obstacles"``, ``"front/detection"``...)."""
-
-    def __init__(self) -> None:
-        self.seconds: defaultdict[str, float] = defaultdict(float)
-        self.calls: Counter = Counter()
-
-    def add(self, stage: str, seconds: float) -> None:
-        self.seconds[stage] += seconds
-        self.calls[stage] += 1
-
-    def call(self, stage: str, fn, *args, **kwargs):
-        t0 = time.perf_counter()
-        try:
-            return fn(*args, **kwargs)
-        finally:
-            self.add(stage, time.perf_counter() - t0)
-
-
 class Run:
     """One run over one recording; use :func:`process_bag`. See the module docstring."""
 
-    def __init__(self, bag: Path, out_dir: Path | None, config: SeawatchConfig | None, options: RunOptions,
-                 topic_map: dict[str, str] | None, overrides: dict[str, Any] | None):
+    def __init__(self, out_dir: Path | None, options: RunOptions, *, recording: Any = None,
+                 config: SeawatchConfig | str | Path | None = None, topic_map: dict[str, str] | None = None,
+                 overrides: dict[str, Any] | None = None, collect_reports: bool = False):
+        """``recording``: a :class:`seawatch.api.Recording` (its config, scenario and topic map
+        are used; ``overrides`` apply on top); without one, a stream of messages handed to
+        :meth:`feed` (``config`` required). ``collect_reports``: keep each report for
+        :meth:`steps` / :meth:`feed` to return."""
         self.wall_start = time.perf_counter()
-        self.bag, self.options, self.topic_map = Path(bag), options, topic_map
-        config, self.scenario, self.reader = load_recording(self.bag, config, topic_map)
+        self.options = options
+        if recording is not None:
+            self.bag, config, self.scenario = recording.path, recording.config, recording.scenario
+            self.recording_notes, topic_map = list(recording.notes), recording.topic_map
+        else:
+            if config is None:
+                raise ValueError("a stream run needs a platform config (a preset name, a file or a SeawatchConfig)")
+            if isinstance(config, str | Path):
+                from seawatch.config import load_config
+
+                config = load_config(config)
+            self.bag, self.scenario, self.recording_notes = Path("<stream>"), None, []
         config = with_overrides(config, overrides or {}, "run options")
-        _check_topic_map(config, topic_map)
-        config, self.recording_notes = adopt_recording(self.bag, config, topic_map, self.scenario)
+        self.topic_map = topic_map
+        check_topic_map(config, topic_map)
         self.config = config
+        self.collected: list[Any] | None = [] if collect_reports else None
         self.types = {s.name: s.type for s in config.sensors}
         self.origin_warnings: list[str] = []
         self.plane: LocalTangentPlane | None = None
@@ -209,6 +169,7 @@ class Run:
         self.period_ns = int(round(1e9 / config.tracking.fusion_rate_hz))
         self.fused_now: list = []
         self.reports = 0
+        self.withheld_reports = 0  # ticks without a report: every ranging sensor silent too long
         from seawatch.io.nmea import TargetNumbers
 
         self.target_numbers = TargetNumbers()  # NMEA numbers stay put while an obstacle is reported
@@ -217,6 +178,8 @@ class Run:
         self.interrupted: str | None = None  # SIGINT / SIGTERM
         self.failure: BaseException | None = None
         self.summary: RunSummary | None = None
+        self.source: Any = None
+        self.result: RunResult | None = None
         self.sinks = self._sinks(out_dir)
 
     def _trackers(self) -> None:
@@ -259,6 +222,8 @@ class Run:
                 else:
                     sinks.append(PerceptionMcapSink(self.options.mcap_cloud_rate_hz))
         sinks.append(self.report_sink)
+        if self.collected is not None:
+            sinks.append(ReportCollector(self.collected))
         if self.out_dir is not None:
             sinks.append(SummarySink())
         self.wants_obstacles = any(s.wants_obstacles or s.wants_reports for s in sinks)
@@ -287,10 +252,14 @@ class Run:
 
     # -- the loop ------------------------------------------------------------------------------
     def run(self) -> RunResult:
-        import resource
+        for _ in self.steps():
+            pass
+        assert self.result is not None
+        return self.result
 
-        from seawatch.pipeline.bag_source import BagSource
-        from seawatch.pipeline.progress import Progress
+    def _open(self) -> float | None:
+        """Open the sinks; the recording's simulated duration, if any."""
+        import resource
 
         self.setup_s = time.perf_counter() - self.wall_start
         self.cpu_start = (time.process_time(), resource.getrusage(resource.RUSAGE_CHILDREN))
@@ -301,6 +270,22 @@ class Run:
             self.out_dir.mkdir(parents=True, exist_ok=True)
         for sink in self.sinks:
             sink.open(context)
+        return total
+
+    def _take_reports(self) -> list[Any]:
+        if not self.collected:
+            return []
+        out = list(self.collected)
+        self.collected.clear()  # the collector sink keeps appending to this same list
+        return out
+
+    def steps(self):
+        """Run the recording, yielding the reports (dicts) as the fusion ticks make them (with
+        ``collect_reports``; else nothing); :attr:`result` is set at the end."""
+        from seawatch.pipeline.bag_source import BagSource
+        from seawatch.pipeline.progress import Progress
+
+        total = self._open()
         progress = Progress(self.options.progress, total, self.bag.name)
         cameras = {n for n, c in self.chains.items() if self.types[n] == "camera"}
         truth = {"world", *cameras, *(s.name for s in self.config.sensors if s.type in ("lidar", "mmwave_radar"))}
@@ -309,19 +294,21 @@ class Run:
                            cameras, truth, self.config.pipeline.reorder_tolerance_s, self.types,
                            self.config.pipeline.clock_jump_s)
         self.source = source
-        previous = _catch_sigterm()
+        previous = catch_sigterm()
         try:
             t_read = time.perf_counter()
             for message in source:  # in time order: the intake guard ran where the reader runs
                 self.timer.add("read (main thread)", time.perf_counter() - t_read)
                 self._step(message)
                 progress.update(((self.stream_stamp or 0) - (self.first_stamp or 0)) * 1e-9)
+                if self.collected:
+                    yield from self._take_reports()
                 t_read = time.perf_counter()
             self._flush_chains(None)
             if sum(source.intake.messages.values()) == sum(source.intake.unrouted.values()):
-                self.failure = _nothing_mapped(self.config, source.stats)
+                self.failure = nothing_mapped(self.config, source.stats)
                 self._error("source", self.failure, None)
-        except _Terminated:
+        except Terminated:
             self.interrupted = "SIGTERM"
         except KeyboardInterrupt:
             self.interrupted = "SIGINT"
@@ -329,17 +316,44 @@ class Run:
             self.failure = exc
             self._error("source", exc, self.stream_stamp)
         finally:
-            _restore_sigterm(previous)
+            restore_sigterm(previous)
             source.close()
             for chain in self.chains.values():
                 chain.close()
             progress.close(((self.stream_stamp or 0) - (self.first_stamp or 0)) * 1e-9)
-        result = self._finish(total)
+        self.result = self._finish(total)
+        yield from self._take_reports()
         if self.failure is not None:
             where = f"; what was done is in {self.out_dir / 'summary.json'}" if self.out_dir is not None else ""
             raise RunError(f"{self.bag}: the run stopped: {type(self.failure).__name__}: {self.failure}{where}") \
                 from self.failure
-        return result
+
+    # -- a stream of messages (seawatch.api.Pipeline.process) --------------------------------
+    def feed(self, message: Any) -> list[Any]:
+        """Take one message of a stream run (``bag`` ``None``); the reports it completed."""
+        for accepted in self._stream().guard.push(message):
+            self._step(accepted)
+        return self._take_reports()
+
+    def end(self) -> tuple[RunResult, list[Any]]:
+        """Finish a stream run: what the guard still held, the chains flushed, the outputs closed."""
+        for accepted in self._stream().guard.flush():
+            self._step(accepted)
+        self._flush_chains(None)
+        for chain in self.chains.values():
+            chain.close()
+        self.result = self._finish(None)
+        return self.result, self._take_reports()
+
+    def _stream(self) -> StreamSource:
+        if self.source is None:
+            from seawatch.pipeline.intake import IntakeGuard
+
+            self._open()
+            pipeline = self.config.pipeline
+            self.source = StreamSource(IntakeGuard(pipeline.reorder_tolerance_s, self.types, pipeline.clock_jump_s))
+        assert isinstance(self.source, StreamSource), "feed() is for a run made without a bag"
+        return self.source
 
     def _step(self, message: Any) -> None:
         stamp = message.stamp_ns
@@ -446,13 +460,16 @@ class Run:
                     tentative = self.fusion.tentative_obstacles(stamp)
                     numbers, lost = self.target_numbers.update([ob.obstacle_id for ob in [*obstacles, *tentative]])
                     ages, stale = self._input_ages(stamp)
-                    report = obstacle_report(obstacles, stamp, "map", self.plane,  # set by the first fix
-                                             ownship_position=self.pose.pose.translation,
-                                             ownship_velocity=nav.velocity_enu, target_numbers=numbers, lost=lost,
-                                             ownship_heading_rad=nav.yaw,
-                                             max_speed_sigma_mps=self.config.tracking.report_max_speed_sigma_mps,
-                                             input_age_s=ages, stale=stale, tentative=tentative)
-                    self.reports += 1
+                    if stale and self._withhold(ages, stamp):
+                        self.withheld_reports += 1
+                    else:
+                        report = obstacle_report(obstacles, stamp, "map", self.plane,  # set by the first fix
+                                                 ownship_position=self.pose.pose.translation,
+                                                 ownship_velocity=nav.velocity_enu, target_numbers=numbers, lost=lost,
+                                                 ownship_heading_rad=nav.yaw,
+                                                 max_speed_sigma_mps=self.config.tracking.report_max_speed_sigma_mps,
+                                                 input_age_s=ages, stale=stale, tentative=tentative)
+                        self.reports += 1
             except Exception as exc:  # noqa: BLE001
                 self._error("report", exc, stamp)
             finally:
@@ -467,6 +484,16 @@ class Run:
         ranging = [ages[n] for n, chain in self.chains.items() if chain.ranging]
         stale = bool(ranging) and all(age is None or age > limit for age in ranging)
         return ages, stale
+
+    def _withhold(self, ages: dict[str, float | None], stamp: int) -> bool:
+        """Whether every ranging sensor has been silent for ``pipeline.withhold_after_s`` (one
+        never heard counts from the first message of the run)."""
+        limit = self.config.pipeline.withhold_after_s
+        if limit is None:
+            return False
+        since_start = (stamp - (self.first_stamp or stamp)) * 1e-9
+        return all((since_start if ages[n] is None else ages[n]) > limit
+                   for n, chain in self.chains.items() if chain.ranging)
 
     # -- the end -------------------------------------------------------------------------------
     def _finish(self, total: float | None) -> RunResult:
@@ -491,50 +518,6 @@ class Run:
                          truth_times=self.evaluation_sink.evaluation.truth_times)
 
 
-def _check_topic_map(config: SeawatchConfig, topic_map: dict[str, str] | None) -> None:
-    """Every topic mapping names a sensor of the platform (a typo would route nothing)."""
-    from seawatch.config import ConfigError
-
-    names = [s.name for s in config.sensors]
-    for topic, sensor in (topic_map or {}).items():
-        if sensor not in names:
-            raise ConfigError(f"topic map {topic} -> {sensor!r}: the platform has no sensor {sensor!r} "
-                              f"(its sensors: {', '.join(names)})")
-
-
-def _nothing_mapped(config: SeawatchConfig, reader_stats: dict[str, Any]) -> ValueError:
-    """The error of a recording none of whose topics maps to a sensor of the platform."""
-    topics = sorted(reader_stats.get("counts", {}))
-    wanted = ", ".join(f"{s.topic} ({s.name})" for s in config.sensors)
-    encodings = reader_stats.get("unsupported_encodings") or []
-    unreadable = (f" (its messages are in {', '.join(encodings)}, which seawatch does not read: it reads "
-                  "ROS 1 and ROS 2 (CDR) messages)") if encodings else ""
-    return ValueError(f"no message of the platform's sensors [{wanted}]; the recording's topics: "
-                      f"{', '.join(topics) if topics else 'none (an empty recording)'}{unreadable}; map them "
-                      "with --topic TOPIC=SENSOR")
-
-
-def _catch_sigterm() -> Any:
-    """SIGTERM ends the run like SIGINT (outputs finished, status interrupted); main thread only."""
-    import signal
-    import threading
-
-    if threading.current_thread() is not threading.main_thread():
-        return None
-
-    def handler(signum: int, frame: Any) -> None:
-        raise _Terminated()
-
-    return signal.signal(signal.SIGTERM, handler)
-
-
-def _restore_sigterm(previous: Any) -> None:
-    import signal
-
-    if previous is not None:
-        signal.signal(signal.SIGTERM, previous)
-
-
 def process_bag(bag, out_dir=None, config: SeawatchConfig | None = None, options: RunOptions | None = None,
                 topic_map: dict[str, str] | None = None, overrides: dict[str, Any] | None = None,
                 **option_fields) -> RunResult:
@@ -552,4 +535,7 @@ def process_bag(bag, out_dir=None, config: SeawatchConfig | None = None, options
     options = options or RunOptions()
     if option_fields:
         options = replace(options, **option_fields)
-    return Run(Path(bag), out_dir, config, options, topic_map, overrides).run()
+    from seawatch.api import open_recording
+
+    recording = open_recording(bag, config, topic_map, overrides)  # the API is the one way in
+    return Run(out_dir, options, recording=recording).run()

@@ -100,6 +100,8 @@ class RunSummary(_Record):
     confirmed_tracks: dict[str, int] = Field(default_factory=dict)
     tracker_stats: dict[str, dict[str, int]] = Field(default_factory=dict)
     reports: int = 0
+    withheld_reports: int = Field(0, description="fusion ticks with no report written because every ranging "
+                                  "sensor had been silent for pipeline.withhold_after_s")
     camera: dict[str, CameraStats] = Field(default_factory=dict)
     reader: dict[str, Any] = Field(default_factory=dict)
     stage_seconds: dict[str, float] = Field(default_factory=dict)

@@ -7,7 +7,7 @@
 planner around the simulated boat. See ``docs/ARCHITECTURE.md``.
 """
 
-from seawatch.pipeline.run import RunOptions, RunResult, process_bag
+from seawatch.pipeline.run import RunError, RunOptions, RunResult, process_bag
 from seawatch.pipeline.summary import RunSummary
 
-__all__ = ["RunOptions", "RunResult", "RunSummary", "process_bag"]
+__all__ = ["RunError", "RunOptions", "RunResult", "RunSummary", "process_bag"]

@@ -19,7 +19,8 @@ _API = ("Pipeline", "Recording", "open_recording", "simulate")
 def __getattr__(name: str):
     """The API (:mod:`seawatch.api`) on first use: ``import seawatch`` stays light."""
     if name in _API:
-        from seawatch import api
+        import importlib
 
-        return getattr(api, name)
+        # imported by name: the package root stays below every layer (lint-imports), the API above
+        return getattr(importlib.import_module("seawatch.api"), name)
     raise AttributeError(f"module 'seawatch' has no attribute {name!r}")

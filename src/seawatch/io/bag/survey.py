@@ -78,7 +78,8 @@ def survey_recording(path, config: SeawatchConfig, topic_map: dict[str, str] | N
     wanted = {s.name for s in config.sensors if s.enabled}
     cameras = {s.name for s in config.sensors if s.enabled and s.type == "camera"}
     first = None
-    with closing(iter(reader)) as messages:
+    messages = iter(reader)
+    with closing(messages):  # type: ignore[type-var]  # the reader's iterator is a generator
         for message in messages:
             stamp = message.stamp_ns
             first = stamp if first is None else min(first, stamp)

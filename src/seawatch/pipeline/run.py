@@ -136,6 +136,7 @@ class Run:
 
                 config = load_config(config)
             self.bag, self.scenario, self.recording_notes = Path("<stream>"), None, []
+        assert isinstance(config, SeawatchConfig)
         config = with_overrides(config, overrides or {}, "run options")
         self.topic_map = topic_map
         check_topic_map(config, topic_map)
@@ -492,8 +493,9 @@ class Run:
         if limit is None:
             return False
         since_start = (stamp - (self.first_stamp or stamp)) * 1e-9
-        return all((since_start if ages[n] is None else ages[n]) > limit
-                   for n, chain in self.chains.items() if chain.ranging)
+        silent = [age if age is not None else since_start
+                  for n, chain in self.chains.items() if chain.ranging for age in (ages[n],)]
+        return all(age > limit for age in silent)
 
     # -- the end -------------------------------------------------------------------------------
     def _finish(self, total: float | None) -> RunResult:

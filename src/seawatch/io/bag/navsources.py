@@ -38,10 +38,6 @@ _SOURCE_NAMES = {
     rosmsgs.SENTENCE_TYPE: "NMEA 0183 (nmea_msgs/Sentence)",
 }
 
-#: knots -> m/s
-_KNOT = 1852.0 / 3600.0
-
-
 def nav_source_name(msgtype: str) -> str | None:
     """A human name of an own-ship message type, ``None`` for a type that is not one."""
     return _SOURCE_NAMES.get(msgtype)
@@ -112,84 +108,56 @@ class PoseNav:
 class NmeaNav:
     """NMEA 0183 own-ship sentences -> :class:`NavState` (one per position sentence).
 
-    Heading (HDT/THS, else HDG without variation) and speed/course (RMC/VTG) are merged into
-    the next position; a heading or speed older than ``max_age_ns`` is not. Sentences that fail
-    their checksum or do not parse are counted in ``bad``; other talkers' sentences (depth,
-    wind...) in ``ignored``."""
+    The sentences are decoded by :class:`seawatch.io.nmea0183.Nmea0183Decoder` (pynmea2,
+    checksums checked). A true heading (HDT, THS; HDG/HDM only with the variation HDG gives) and
+    speed/course (RMC, VTG) are merged into the next position; one older than ``max_age_ns`` is
+    not. ``bad``: sentences that failed their checksum or did not parse; ``ignored``: other
+    sentences (depth, wind...)."""
 
     max_age_ns: int = 1_000_000_000
-    bad: int = 0
-    ignored: int = 0
     _heading: tuple[int, float] | None = None  # (stamp, yaw ENU rad)
     _velocity: tuple[int, float, float] | None = None  # (stamp, speed m/s, course rad clockwise from N)
+    _decoder: Any = None
+
+    @property
+    def bad(self) -> int:
+        stats = self._nmea().stats
+        return int(stats.bad_checksum + stats.unparsable + stats.missing_checksum)
+
+    @property
+    def ignored(self) -> int:
+        return int(sum(self._nmea().stats.unsupported.values()))
+
+    def _nmea(self) -> Any:
+        if self._decoder is None:
+            from seawatch.io.nmea0183 import Nmea0183Decoder
+
+            self._decoder = Nmea0183Decoder()
+        return self._decoder
 
     def feed(self, text: str, stamp: int, sensor: str, frame_id: str) -> NavState | None:
-        import pynmea2
+        from seawatch.io.nmea0183 import OwnShipRecord
 
-        text = text.strip()
-        try:
-            msg = pynmea2.parse(text, check=True)
-        except pynmea2.SentenceTypeError:
-            if _ths_heading(text) is not None:  # pynmea2 has no THS: checked and read here
-                self._set_heading(stamp, _ths_heading(text))
-            else:
-                self.ignored += 1
+        decoder = self._nmea()
+        out = None
+        for record in decoder.feed(text, stamp):
+            if isinstance(record, OwnShipRecord):
+                out = self._merge(record, stamp, sensor, frame_id) or out
+        decoder.own_ship.clear()  # a long run keeps no history here
+        decoder.ais.clear()
+        return out
+
+    def _merge(self, record: Any, stamp: int, sensor: str, frame_id: str) -> NavState | None:
+        heading = record.heading_rad
+        if heading is not None and record.heading_reference == "magnetic":
+            variation = record.magnetic_variation_rad
+            heading = None if variation is None else heading + variation  # true only with the variation
+        if heading is not None:
+            self._heading = (stamp, _yaw_from_bearing(heading))
+        if record.speed_mps is not None:
+            self._velocity = (stamp, record.speed_mps, record.course_rad or 0.0)
+        if record.latitude_deg is None or record.longitude_deg is None:
             return None
-        except (pynmea2.ParseError, pynmea2.ChecksumError, ValueError, AttributeError):
-            self.bad += 1
-            return None
-        kind = getattr(msg, "sentence_type", "")
-        try:
-            if kind in ("HDT", "HDG"):
-                self._heading_from(msg, kind, stamp)
-                return None
-            if kind in ("RMC", "VTG"):
-                self._velocity_from(msg, kind, stamp)
-            if kind in ("GGA", "RMC", "GLL"):
-                return self._position(msg, kind, stamp, sensor, frame_id)
-        except (ValueError, TypeError) as exc:
-            raise ValueError(f"NMEA {kind} sentence unusable ({exc}): {text!r}") from None
-        if kind not in ("RMC", "VTG"):
-            self.ignored += 1
-        return None
-
-    def _set_heading(self, stamp: int, heading_deg: float | None) -> None:
-        if heading_deg is not None and math.isfinite(heading_deg):
-            self._heading = (stamp, _yaw_from_bearing(math.radians(heading_deg)))
-
-    def _heading_from(self, msg: Any, kind: str, stamp: int) -> None:
-        if msg.heading in (None, ""):
-            return
-        value = float(msg.heading)
-        if kind == "HDG":  # magnetic: true only with the variation the sentence gives
-            if msg.variation in (None, ""):
-                return
-            for amount, direction in ((msg.deviation, msg.dev_dir), (msg.variation, msg.var_dir)):
-                if amount not in (None, ""):
-                    value += float(amount) * (-1.0 if direction == "W" else 1.0)
-        self._set_heading(stamp, value)
-
-    def _velocity_from(self, msg: Any, kind: str, stamp: int) -> None:
-        if kind == "RMC":
-            if getattr(msg, "status", "A") != "A":
-                return
-            speed, course = msg.spd_over_grnd, msg.true_course
-        else:
-            speed, course = msg.spd_over_grnd_kts, msg.true_track
-        if speed in (None, ""):
-            return
-        course = 0.0 if course in (None, "") else float(course)
-        self._velocity = (stamp, float(speed) * _KNOT, math.radians(course))
-
-    def _position(self, msg: Any, kind: str, stamp: int, sensor: str, frame_id: str) -> NavState | None:
-        if kind == "GGA" and int(msg.gps_qual or 0) == 0:
-            return None  # no fix
-        if kind in ("RMC", "GLL") and getattr(msg, "status", "A") != "A":
-            return None
-        if msg.lat in (None, "") or msg.lon in (None, ""):
-            return None
-        lat, lon = float(msg.latitude), float(msg.longitude)
-        alt = float(msg.altitude) if kind == "GGA" and msg.altitude not in (None, "") else 0.0
         yaw = 0.0
         if self._heading is not None and stamp - self._heading[0] <= self.max_age_ns:
             yaw = self._heading[1]
@@ -197,30 +165,10 @@ class NmeaNav:
         if self._velocity is not None and stamp - self._velocity[0] <= self.max_age_ns:
             _, speed, course = self._velocity
             velocity = np.array([speed * math.sin(course), speed * math.cos(course), 0.0])
-            if self._heading is None:  # no compass: the course is the best heading there is
-                yaw = _yaw_from_bearing(course) if speed > 0.5 else yaw
-        return NavState(stamp, sensor, frame_id or sensor, lat, lon, alt, 0.0, 0.0, yaw, velocity)
-
-
-def _ths_heading(text: str) -> float | None:
-    """The true heading (degrees) of a valid ``$--THS`` sentence, ``None`` for anything else."""
-    import pynmea2
-
-    body, _, given = text.lstrip("$").partition("*")
-    if len(body) < 5 or body[2:5] != "THS" or not given:
-        return None
-    try:
-        if int(given[:2], 16) != pynmea2.NMEASentence.checksum(body):
-            return None
-    except ValueError:
-        return None
-    fields = body.split(",")
-    if len(fields) < 3 or fields[2] == "V" or fields[1] == "":  # mode V: not valid
-        return None
-    try:
-        return float(fields[1])
-    except ValueError:
-        return None
+            if self._heading is None and speed > 0.5:  # no compass: the course is the best heading there is
+                yaw = _yaw_from_bearing(course)
+        return NavState(stamp, sensor, frame_id or sensor, record.latitude_deg, record.longitude_deg,
+                        record.altitude_m or 0.0, 0.0, 0.0, yaw, velocity)
 
 
 def _yaw_from_bearing(bearing: float) -> float:

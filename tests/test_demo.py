@@ -27,7 +27,7 @@ def test_demo_runs_every_sensor_writes_reports_and_scores(tmp_path):
     lines = (tmp_path / "obstacles.jsonl").read_text().splitlines()
     assert len(lines) == result.reports and 15 <= len(lines) <= 20  # 10 Hz fusion ticks over 2 s
     reports = [json.loads(line) for line in lines]
-    assert all(r["schema"] == "seawatch.obstacle_report" and r["version"] == 1 for r in reports)
+    assert all(r["schema"] == "seawatch.obstacle_report" and r["version"] == 2 for r in reports)
     stamps = [r["stamp_ns"] for r in reports]
     assert stamps == sorted(stamps)
     for sentence in (tmp_path / "nmea.txt").read_text().splitlines():

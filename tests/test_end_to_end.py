@@ -311,11 +311,12 @@ def test_run_options_and_overrides_reject_bad_values(harbor_bag, tmp_path):
 def test_projected_lidar_points_land_on_their_objects(harbor_bag):
     """Lidar points of simulated objects, projected into the camera as the report draws them,
     fall inside the camera truth box of the same object (independent simulator truth)."""
+    import seawatch
     from seawatch.io.bag import BagReader, Truth
     from seawatch.pipeline.run import Run
     from seawatch.types import PointCloud
 
-    run = Run(harbor_bag, None, None, RunOptions(**LEAN), None, None)
+    run = Run(None, RunOptions(**LEAN), recording=seawatch.open_recording(harbor_bag))
     sink = run.report_sink
     from seawatch.pipeline.events import RunContext
 

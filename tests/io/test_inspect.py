@@ -17,7 +17,8 @@ def test_topics_rates_frames_and_what_they_feed(lidar_bag):
     lidar, imu = by["/lidar/points"], by["/imu/data"]
     assert (lidar.count, lidar.frame_id, lidar.sensor, lidar.use) == (20, "velodyne", "lidar", "cloud")
     assert lidar.rate_hz == pytest.approx(10.0, rel=0.01) and imu.rate_hz == pytest.approx(100.0, rel=0.01)
-    assert by["/truth/world"].use == "truth" and by["/tf"].use is None  # the vessel pose is not converted
+    assert by["/truth/world"].use == "truth"
+    assert by["/tf"].use == "tf" and by["/tf"].sensor is None  # read for sensor mounts, not the vessel pose
     assert found.unmapped_sensors(config) == ["front", "radar", "mmwave", "ais"]
     assert "seawatch" in found.embedded and 1.85 < found.span_s < 2.0
 

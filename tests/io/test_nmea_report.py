@@ -1,4 +1,5 @@
-"""JSON obstacle report, NMEA TTM/TLL with correct checksums, UDP sending and receiving."""
+"""JSON obstacle report, NMEA TTM/TLL with correct checksums (every field read back by pynmea2),
+target status T/Q/L, UDP sending and receiving."""
 
 import json
 import socket
@@ -48,14 +49,17 @@ def test_sentences_parse_with_valid_checksum():
 def test_report_has_every_table_one_field():
     plane = LocalTangentPlane(63.4389029083, 10.39908278, 39.923)
     rep = obstacle_report([_obstacle()], STAMP, "map", plane)
-    assert rep["schema"] == "seawatch.obstacle_report" and rep["version"] == 1
+    assert rep["schema"] == "seawatch.obstacle_report" and rep["version"] == 2
     ob = rep["obstacles"][0]
     for key in ("id", "stamp_ns", "label", "label_probability", "position", "position_covariance",
-                "orientation_rad", "size_m", "velocity", "velocity_covariance", "hull_2d", "area_m2",
-                "latitude_deg", "longitude_deg", "course_over_ground_rad", "speed_over_ground_mps",
-                "cpa_m", "tcpa_s"):
+                "yaw_enu_rad", "size_m", "velocity", "velocity_covariance", "hull_2d", "area_m2",
+                "latitude_deg", "longitude_deg", "course_over_ground_true_rad", "speed_over_ground_mps",
+                "bearing_true_rad", "cpa_m", "tcpa_s"):
         assert key in ob
-    assert np.isclose(ob["course_over_ground_rad"], 1.5 * np.pi)  # moving west
+    assert ob["status"] == "confirmed" and rep["tentative"] == []
+    assert np.isclose(ob["course_over_ground_true_rad"], 1.5 * np.pi)  # moving west
+    assert np.isclose(ob["bearing_true_rad"], 0.5 * np.pi)  # 100 m east
+    assert ob["size_m"] == [10.0, 3.0, 2.0] and ob["yaw_enu_rad"] == 0.0  # the box's axis points east
     assert np.isclose(ob["tcpa_s"], 50.0)
     assert ob["longitude_deg"] > 10.39908278
     # the own ship's RMC (no HDT: the report was given no heading), then TTM and TLL
@@ -133,8 +137,8 @@ def _per_obstacle_reference(ob, own, own_v, plane):
     return {
         "latitude_deg": float(lat), "longitude_deg": float(lon), "cpa_m": cpa, "tcpa_s": tcpa,
         "range_m": float(np.hypot(rel[0], rel[1])),
-        "bearing_rad": float(yaw_enu_to_bearing(math.atan2(rel[1], rel[0]))),
-        "course_over_ground_rad": float(yaw_enu_to_bearing(math.atan2(ob.velocity[1], ob.velocity[0]))),
+        "bearing_true_rad": float(yaw_enu_to_bearing(math.atan2(rel[1], rel[0]))),
+        "course_over_ground_true_rad": float(yaw_enu_to_bearing(math.atan2(ob.velocity[1], ob.velocity[0]))),
         "speed_over_ground_mps": float(np.hypot(ob.velocity[0], ob.velocity[1])),
         "position": [float(x) for x in ob.position],
     }
@@ -199,7 +203,9 @@ def test_target_numbers_stay_put_are_reused_only_when_gone_and_never_overflow():
 
     numbers = TargetNumbers()
     assert numbers.update([5, 9]) == ({5: 0, 9: 1}, [])
-    assert numbers.update([9, 12]) == ({9: 1, 12: 0}, [(5, 0)])  # 5 is gone: its 0 goes to the newcomer
+    assert numbers.update([9, 12]) == ({9: 1, 12: 2}, [(5, 0)])  # 5 is gone; its 0 comes back last
+    later, _ = numbers.update([9, 12, *range(20, 118)])  # 98 newcomers: 3-99, then the freed 0
+    assert later[117] == 0 and sorted(later.values()) == list(range(100))
     first, _ = numbers.update(list(range(100, 202)))  # 102 obstacles at once
     assert sorted(n for n in first.values() if n is not None) == list(range(100))
     assert sum(n is None for n in first.values()) == 2 and numbers.overflow == 2
@@ -242,10 +248,80 @@ def test_speed_and_course_wait_until_the_velocity_is_known():
     sure = _obstacle()  # velocity covariance 0.1 m^2/s^2
     rep = obstacle_report([unsure], STAMP, "map", plane, max_speed_sigma_mps=1.0)
     ob = rep["obstacles"][0]
-    assert ob["speed_over_ground_mps"] is None and ob["course_over_ground_rad"] is None
+    assert ob["speed_over_ground_mps"] is None and ob["course_over_ground_true_rad"] is None
     assert ob["cpa_m"] is not None  # the geometry is still reported
     ttm = next(pynmea2.parse(s) for s in report_nmea(rep) if s.startswith("$RATTM"))
     assert ttm.speed is None and ttm.cog is None
     rep = obstacle_report([sure], STAMP, "map", plane, max_speed_sigma_mps=1.0)
     assert rep["obstacles"][0]["speed_over_ground_mps"] == pytest.approx(2.0)
     json.dumps(rep, allow_nan=False)  # nulls, never NaN
+
+
+def test_ttm_and_tll_fields_read_back_by_pynmea2():
+    """Every field of TTM and TLL as pynmea2 parses it (checksum checked): number, distance
+    (nm), bearing true, speed (kn) and course true, CPA (nm), TCPA (min), units N, name,
+    status, reference target (empty), UTC time, acquisition A (automatic)."""
+    s = ttm_sentence(7, 1852.0, np.pi / 2, 1852 / 3600 * 10, np.pi, 926.0, 120.0, STAMP, "boat", status="Q")
+    assert s.startswith("$RATTM,07,")  # two digits, as the standard's xx
+    t = pynmea2.parse(s, check=True)
+    assert (t.target_number, float(t.distance), float(t.bearing), t.brg_ref) == (7, 1.0, 90.0, "T")
+    assert (float(t.speed), float(t.cog), t.cog_unit) == (10.0, 180.0, "T")
+    assert (float(t.dist_cpa), float(t.time_cpa), t.dist_unit) == (0.5, 2.0, "N")
+    assert (t.name, t.status, t.reference, t.acquisition) == ("boat", "Q", "", "A")
+    assert t.timestamp.strftime("%H%M%S.%f") == "075451.620000"  # 2021-05-04 07:54:51.62 UTC
+    tll = pynmea2.parse(tll_sentence(7, -33.5, -70.25, STAMP, "buoy", status="L"), check=True)
+    assert (tll.target_number, tll.lat, tll.lat_dir, tll.lon, tll.lon_dir) == (7, "3330.0000", "S", "07015.0000", "W")
+    assert (tll.latitude, tll.longitude) == (-33.5, -70.25)
+    assert (tll.target_name, tll.target_status, tll.reference) == ("buoy", "L", "")
+    assert tll.timestamp.strftime("%H%M%S.%f") == "075451.620000"
+    with pytest.raises(ValueError, match="T, Q or L"):
+        tll_sentence(7, 0.0, 0.0, STAMP, status="X")
+
+
+def test_bearings_round_before_they_wrap_and_names_stay_within_the_sentence():
+    from seawatch.io.nmea import MAX_SENTENCE_CHARS, hdt_sentence
+
+    almost_north = 2 * np.pi - np.radians(0.04)  # 359.96 degrees
+    t = pynmea2.parse(ttm_sentence(1, 100.0, almost_north, 1.0, almost_north, 10.0, 5.0, STAMP), check=True)
+    assert (float(t.bearing), float(t.cog)) == (0.0, 0.0)  # never 360.0
+    assert pynmea2.parse(hdt_sentence(almost_north)).heading == 0.0
+    # reserved characters never reach the sentence; a long name is shortened to fit 82 characters
+    s = ttm_sentence(99, 9_000_000.0, 1.0, 50.0, 2.0, 9_000_000.0, 1e7, STAMP, "a$b*c,d!e\\f^g~h\u00e9ijklmnop")
+    t = pynmea2.parse(s, check=True)
+    assert len(s) <= MAX_SENTENCE_CHARS and not set(t.name) & set("$*,!\\^~")
+    assert t.time_cpa is None  # a TCPA of 115 days is not written
+    assert "a b c d e f g h ".startswith(t.name) and len(s) == MAX_SENTENCE_CHARS  # cut as far as needed
+    assert pynmea2.parse(ttm_sentence(1, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, STAMP, "h\u00e9, x")).name == "h   x"
+
+
+def test_tentative_obstacles_are_sent_with_q_and_keep_their_number_when_confirmed():
+    plane = LocalTangentPlane(63.4389, 10.399)
+    ob = _obstacle()
+    first = obstacle_report([], STAMP, "map", plane, target_numbers={7: 3}, tentative=[ob])
+    assert first["obstacles"] == [] and first["tentative"][0]["status"] == "tentative"
+    q = [pynmea2.parse(s, check=True) for s in report_nmea(first)][1:]  # after the own ship's RMC
+    assert [(m.sentence_type, m.target_number, getattr(m, "status", None) or m.target_status) for m in q] == \
+        [("TTM", 3, "Q"), ("TLL", 3, "Q")]
+    then = obstacle_report([ob], STAMP + 10**8, "map", plane, target_numbers={7: 3})
+    t = [pynmea2.parse(s, check=True) for s in report_nmea(then)][1:]
+    assert [(m.target_number, getattr(m, "status", None) or m.target_status) for m in t] == [(3, "T"), (3, "T")]
+
+
+def test_an_obstacle_without_a_box_reports_null_sizes():
+    ob = _obstacle().__class__(**{**_obstacle().__dict__, "size": np.zeros(3), "hull_2d": None, "area_m2": 0.0})
+    entry = obstacle_report([ob], STAMP)["obstacles"][0]
+    assert entry["size_m"] == [None, None, None] and entry["yaw_enu_rad"] is None
+    assert entry["hull_2d"] is None and entry["area_m2"] is None
+
+
+def test_the_udp_sender_sends_the_ttm_of_a_lost_target():
+    rx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    rx.bind(("127.0.0.1", 0))
+    rx.settimeout(2.0)
+    with UdpReportSender("127.0.0.1", rx.getsockname()[1]) as tx:
+        tx.send(obstacle_report([_obstacle()], STAMP, target_numbers={7: 12}))
+        tx.send(obstacle_report([], STAMP + 10**8, target_numbers={}, lost=[(7, 12)]))
+        got = [rx.recv(65536) for _ in range(4)]  # JSON + TTM, then JSON + the lost TTM
+    rx.close()
+    lost = pynmea2.parse(got[-1].decode().strip(), check=True)
+    assert (lost.target_number, lost.status) == (12, "L")

@@ -2,12 +2,12 @@ import math
 
 import numpy as np
 import pytest
+from pymavlink.dialects.v20 import common as mavlink2
 
 from seawatch.planning.cpa import choose_velocity, cpa, velocity_is_clear
 from seawatch.planning.sectors import (
     SectorScorer,
     encode_obstacle_distance,
-    obstacle_distance_pymavlink,
     sector_distances,
     sector_scores,
 )
@@ -42,18 +42,41 @@ def test_sector_distances_wrap():
     assert np.isfinite(d[0]) and d[0] == pytest.approx(20.0)
 
 
-def test_obstacle_distance_frame_layout():
-    d = np.full(72, np.inf)
-    d[10] = 12.34
-    frame = encode_obstacle_distance(d, 1_000_000)
-    assert frame[0] == 0xFD and frame[7:10] == (330).to_bytes(3, "little")
-    payload = frame[10:-2]
-    assert int.from_bytes(payload[8 + 20:8 + 22], "little") == 1234
-    assert int.from_bytes(payload[8:10], "little") == 6001  # max_distance + 1: no obstacle
+def _decode(frame: bytes):
+    """The one message of ``frame`` through pymavlink's own parser (CRC checked)."""
+    parser = mavlink2.MAVLink(None)
+    messages = parser.parse_buffer(frame)
+    assert messages is not None and len(messages) == 1
+    return messages[0]
 
 
-def test_obstacle_distance_matches_pymavlink():
-    pytest.importorskip("pymavlink")
+def test_obstacle_distance_decodes_with_pymavlink():
     d = np.full(72, np.inf)
-    d[3], d[40] = 5.0, 33.3
-    assert encode_obstacle_distance(d, 42, seq=7) == obstacle_distance_pymavlink(d, 42, seq=7)
+    d[10], d[3], d[40] = 12.34, 5.0, 33.3
+    d[71] = 75.0  # beyond max_distance: clipped to it
+    msg = _decode(encode_obstacle_distance(d, 1_000_000, min_distance_m=0.5, max_distance_m=60.0,
+                                           seq=7, system_id=3, component_id=196))
+    assert msg.get_type() == "OBSTACLE_DISTANCE" and msg.get_msgId() == 330
+    assert (msg.get_srcSystem(), msg.get_srcComponent(), msg.get_seq()) == (3, 196, 7)
+    assert msg.time_usec == 1_000_000
+    assert len(msg.distances) == 72
+    assert (msg.distances[10], msg.distances[3], msg.distances[40], msg.distances[71]) == (1234, 500, 3330, 6000)
+    assert msg.distances[0] == 6001  # max_distance + 1: no obstacle in the sector
+    assert (msg.min_distance, msg.max_distance) == (50, 6000)
+    assert msg.increment == 5 and msg.increment_f == pytest.approx(5.0)
+    assert msg.angle_offset == pytest.approx(-177.5)  # centre of the first sector, clockwise from the bow
+    assert msg.frame == mavlink2.MAV_FRAME_BODY_FRD and msg.sensor_type == mavlink2.MAV_DISTANCE_SENSOR_LASER
+
+
+def test_obstacle_distance_fewer_sectors_are_unknown_beyond():
+    """A 90-degree fan of 16 sectors: 5.625-degree increments, the rest of the 72 slots unknown."""
+    d = sector_distances([[20.0, 0.0]], [2.0], n_sectors=16, fov_deg=90.0)
+    msg = _decode(encode_obstacle_distance(d, 5, fov_deg=90.0))
+    assert msg.increment_f == pytest.approx(5.625) and msg.increment == 6
+    assert msg.angle_offset == pytest.approx(-45.0 + 5.625 / 2)
+    assert msg.distances[7] == msg.distances[8] == 1800  # dead ahead: 20 m minus the 2 m radius
+    assert msg.distances[0] == 6001 and set(msg.distances[16:]) == {65535}
+    with pytest.raises(ValueError, match="1 to 72 sectors"):
+        encode_obstacle_distance(np.ones(73), 0)
+    with pytest.raises(ValueError, match="NaN"):
+        encode_obstacle_distance([np.nan], 0)

@@ -1,7 +1,15 @@
-"""Calibration: camera intrinsics, camera-lidar extrinsics, radar-camera homography, and
-projection of lidar clusters and mmWave points into the image. See docs/pointcloud.md."""
+"""Calibration: camera intrinsics, camera-lidar extrinsics (from a board or from point
+correspondences; :mod:`.files` reads their input files, :mod:`.mounts` turns the result into a
+config mount), radar-camera homography, and projection of lidar clusters and mmWave points into
+the image. See docs/pointcloud.md."""
 
-from seawatch.calibration.camera_lidar import CameraLidarResult, calibrate_camera_lidar
+from seawatch.calibration.camera_lidar import (
+    CameraLidarResult,
+    CorrespondenceFit,
+    calibrate_camera_lidar,
+    camera_lidar_from_correspondences,
+    reprojection_errors_px,
+)
 from seawatch.calibration.homography import (
     HomographyFit,
     HomographyParameters,
@@ -27,9 +35,9 @@ from seawatch.calibration.projection import (
 )
 
 __all__ = [
-    "CameraLidarResult", "HomographyFit", "HomographyParameters", "IntrinsicsResult",
+    "CameraLidarResult", "CorrespondenceFit", "HomographyFit", "HomographyParameters", "IntrinsicsResult",
     "apply_homography", "board_object_points", "board_pose_pnp", "calibrate_camera_lidar",
-    "calibrate_intrinsics", "compensated_height", "feed_forward", "find_board_corners",
+    "calibrate_intrinsics", "camera_lidar_from_correspondences", "reprojection_errors_px", "compensated_height", "feed_forward", "find_board_corners",
     "homography_from_camera_pose", "homography_from_parameters", "horizon_from_homography",
     "project_mmwave_points", "project_points_to_boxes", "radar_image_to_world",
     "solve_homography_ransac",

@@ -20,7 +20,7 @@ from typing import Any
 
 import typer
 
-from seawatch.cli._format import fail, fmt, print_table, progress_bar, say
+from seawatch.cli._format import JSON_OPTION, fail, fmt, print_json, print_table, progress_bar, say
 from seawatch.cli.run import SET_OPTION, config_overrides, topic_map_option
 
 __all__ = ["batch", "engine_client", "sweep"]
@@ -114,8 +114,12 @@ def batch(
     report: bool = typer.Option(True, "--report/--no-report", help="write report.html"),
     assignments: list[str] = SET_OPTION,
     quiet: bool = _QUIET,
+    as_json: bool = JSON_OPTION,
 ) -> None:
-    """One `seawatch run` per recording on Dask distributed; fleet summary in batch.json and index.html."""
+    """One `seawatch run` per recording on Dask distributed; fleet summary in batch.json and index.html.
+
+    JSON keys: out_dir, rows (one per recording), totals, submitted, failed (names)
+    """
     from seawatch.pipeline.batch import BATCH_FILE, find_recordings, run_batch
 
     _one_engine(scheduler, workers)
@@ -131,8 +135,12 @@ def batch(
         result = run_batch(inputs, out, client, config_json=config_json, overrides=overrides, topic_map=topic_map,
                            mcap=mcap, report=report, force=force,
                            progress=lambda row: advance(f"{row['name']}: {row['status']}"))
-    _print_rows(result.rows)
-    _print_totals(result.totals, result.submitted, result.out_dir, BATCH_FILE)
+    if as_json:
+        print_json({"out_dir": str(result.out_dir), "rows": result.rows, "totals": result.totals,
+                    "submitted": result.submitted, "failed": [r["name"] for r in result.failed]})
+    else:
+        _print_rows(result.rows)
+        _print_totals(result.totals, result.submitted, result.out_dir, BATCH_FILE)
     if result.failed:
         raise typer.Exit(1)
 
@@ -218,8 +226,12 @@ def sweep(
     workers: int | None = WORKERS,
     force: bool = _FORCE,
     quiet: bool = _QUIET,
+    as_json: bool = JSON_OPTION,
 ) -> None:
-    """Simulate a preset over seeds x weather, run each bag with every config variant, collect the scores."""
+    """Simulate a preset over seeds x weather, run each bag with every config variant, collect the scores.
+
+    JSON keys: out_dir, rows (one per run), means (per weather and variant), totals, submitted, failed (names)
+    """
     from seawatch.pipeline.sweep import SWEEP_FILE, run_sweep
 
     _one_engine(scheduler, workers)
@@ -230,10 +242,15 @@ def sweep(
             progress_bar(len(cases) * len(variants), "runs", not quiet and sys.stderr.isatty()) as advance:
         result = run_sweep(cases, variants, out, client, config_json=config_json, force=force,
                            progress=lambda row: advance(f"{row['name']}: {row['status']}"))
-    _print_rows(result.rows, ("variant",))
-    if result.means:
-        print_table([{k: v if isinstance(v, str) else fmt(v, ".3f") for k, v in m.items()} for m in result.means],
-                    title="mean over seeds per weather and variant")
-    _print_totals(result.totals, result.submitted, result.out_dir, SWEEP_FILE)
-    if any(r["status"] == "failed" for r in result.rows):
+    failed = [r["name"] for r in result.rows if r["status"] == "failed"]
+    if as_json:
+        print_json({"out_dir": str(result.out_dir), "rows": result.rows, "means": result.means,
+                    "totals": result.totals, "submitted": result.submitted, "failed": failed})
+    else:
+        _print_rows(result.rows, ("variant",))
+        if result.means:
+            print_table([{k: v if isinstance(v, str) else fmt(v, ".3f") for k, v in m.items()}
+                         for m in result.means], title="mean over seeds per weather and variant")
+        _print_totals(result.totals, result.submitted, result.out_dir, SWEEP_FILE)
+    if failed:
         raise typer.Exit(1)

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import typer
 
-from seawatch.cli._format import fail, print_json, say
+from seawatch.cli._format import JSON_OPTION, fail, print_json, say
 
 __all__ = ["config_app"]
 
@@ -18,7 +18,10 @@ def config_show(
     preset: str = typer.Argument(..., help="preset name (wamv, philos, floatwaste) or a YAML file"),
     as_json: bool = typer.Option(False, "--json", help="print the validated config as JSON"),
 ) -> None:
-    """Print a preset (or file), validated, with every default filled in."""
+    """Print a preset (or file), validated, with every default filled in.
+
+    JSON keys: platform, sensors, pipeline, processing, tracking (the config itself)
+    """
     import sys
 
     import yaml
@@ -37,22 +40,36 @@ def config_show(
 
 
 @config_app.command("validate")
-def config_validate(path: Path = typer.Argument(..., help="YAML config file")) -> None:
-    """Exit 0 when FILE is a valid config; exit 2 and print each bad field's path when not."""
+def config_validate(path: Path = typer.Argument(..., help="YAML config file"), as_json: bool = JSON_OPTION) -> None:
+    """Exit 0 when FILE is a valid config; exit 2 and print each bad field's path when not.
+
+    JSON keys: path, valid, platform, sensors (name and type of each)
+    """
     from seawatch.config import ConfigError, load_config
 
     try:
         config = load_config(path)
     except ConfigError as exc:
         fail(str(exc))
-    say(f"{path}: valid ({config.platform.name}, {len(config.sensors)} sensors: "
-        + ", ".join(f"{s.name} ({s.type})" for s in config.sensors) + ")")
+    sensors = [{"name": s.name, "type": s.type} for s in config.sensors]
+    if as_json:
+        print_json({"path": str(path), "valid": True, "platform": config.platform.name, "sensors": sensors})
+        return
+    say(f"{path}: valid ({config.platform.name}, {len(sensors)} sensors: "
+        + ", ".join(f"{s['name']} ({s['type']})" for s in sensors) + ")")
 
 
 @config_app.command("list")
-def config_list() -> None:
-    """List the shipped presets."""
+def config_list(as_json: bool = JSON_OPTION) -> None:
+    """List the shipped presets.
+
+    JSON keys: presets (name and path of each)
+    """
     from seawatch.config import list_presets, preset_path
 
-    for name in list_presets():
-        say(f"{name}\t{preset_path(name)}")
+    presets = [{"name": name, "path": str(preset_path(name))} for name in list_presets()]
+    if as_json:
+        print_json({"presets": presets})
+        return
+    for p in presets:
+        say(f"{p['name']}\t{p['path']}")

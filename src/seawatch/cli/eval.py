@@ -18,7 +18,7 @@ from typing import Any
 
 import typer
 
-from seawatch.cli._format import fail, fmt, print_json, print_table
+from seawatch.cli._format import JSON_OPTION, fail, fmt, print_json, print_table
 
 __all__ = ["doc_tables", "eval_app", "markdown_rows"]
 
@@ -84,7 +84,11 @@ def tracking(
         "(a sensitivity sweep), e.g. '{\"prior_existence_probability\": 0.4}'",
     ),
 ) -> None:
-    """GOSPA/OSPA, breaks, switches, false tracks, RMSE and coverage per scenario."""
+    """GOSPA/OSPA, breaks, switches, false tracks, RMSE and coverage per scenario.
+
+    JSON keys: results (one row per scenario, sensor set and mode), detections (precision and
+    recall per scenario), elapsed_s
+    """
     if bag is not None:
         fail("eval tracking --bag: not yet implemented (the bag reader is in progress)")
     if autoferry is None:
@@ -131,7 +135,11 @@ def eval_pointcloud(
     json_out: bool = typer.Option(False, "--json", help="emit JSON instead of a table"),
     chart: bool = typer.Option(False, "--chart", help="mask the scenario's charted land"),
 ) -> None:
-    """Precision, recall and centroid RMSE of cluster obstacles per range band."""
+    """Precision, recall and centroid RMSE of cluster obstacles per range band.
+
+    JSON keys: sensor, frames, chart_masking, bands (tp, fp, fn, land_fp, precision, recall,
+    centroid_rmse_m per band)
+    """
     from seawatch.eval.pointcloud import bag_frames, evaluate_sensor
     from seawatch.io.bag import config_from_bag, scenario_from_bag
     from seawatch.sim.world import World
@@ -166,21 +174,33 @@ def _horizon_samples(simulate, bag, images, labels, frames, weather, sea_state, 
     return list(labelled_images(images, labels))
 
 
-def _svm_model(samples, svm_model, svm_train_every, simulate, weather, sea_state, time_of_day, seed):
-    """The SVM horizon model and the samples left to evaluate: loaded from ``svm_model``, trained
-    on frames rendered with seed + 1 (``--simulate``), or trained on every Nth sample."""
-    from seawatch.camera.horizon import SvmModel, train_svm
-    from seawatch.eval.horizon import simulated_frames
+def _svm_model(svm_model, modality, samples):
+    """The SVM model: read from ``--svm-model``, else the one shipped for ``--modality`` (``auto``:
+    thermal when every image is single-channel, else visible)."""
+    from seawatch.camera.horizon import SvmModel, modality_of, shipped_model
 
+    if modality not in ("auto", "visible", "thermal"):
+        raise typer.BadParameter(f"--modality: expected auto, visible or thermal, got {modality!r}")
     if svm_model is not None:
-        return SvmModel.load(svm_model), samples
-    if simulate is not None and not svm_train_every:
-        train = list(simulated_frames(simulate, 12, weather, sea_state, time_of_day, seed + 1))
-        return train_svm([s.image for s in train], [s.line for s in train]), samples
-    every = svm_train_every or 2
-    train = samples[::every]
-    samples = [s for i, s in enumerate(samples) if i % every]
-    return train_svm([s.image for s in train], [s.line for s in train]), samples
+        return SvmModel.load(svm_model)
+    if modality == "auto":
+        modality = "thermal" if samples and all(modality_of(s.image) == "thermal" for s in samples) else "visible"
+    return shipped_model(modality)
+
+
+def _honest_samples(samples, model, simulate, seed, source) -> tuple[list, int]:
+    """``samples`` less the model's training images; ``ValueError`` when none is left or the
+    simulated preset and seed were trained on."""
+    from seawatch.eval.horizon import check_simulated_sources, without_training_images
+
+    if simulate is not None:
+        check_simulated_sources(model, simulate, seed)
+    kept, excluded = without_training_images(samples, model)
+    if samples and not kept:
+        raise ValueError(f"all {len(samples)} images were used to train the svm model ({source}): score them with "
+                         "--split time (each half by a model trained on the other), or give --svm-model trained "
+                         "without them")
+    return kept, excluded
 
 
 @eval_app.command("horizon")
@@ -195,39 +215,50 @@ def eval_horizon(
     bag: Path = typer.Option(None, help="recorded bag with camera frames and horizon truth"),
     images: Path = typer.Option(None, help="folder the label paths are relative to"),
     labels: Path = typer.Option(None, help="labels.jsonl: {image, x: [...], y: [...]} per line"),
-    svm_model: Path = typer.Option(None, help="SVM model JSON (method svm)"),
-    svm_train_every: int = typer.Option(
-        0, help="method svm without --svm-model: train on every Nth sample (offset 0), evaluate on the rest; "
-                "with --simulate, train on frames rendered with seed+1"),
+    svm_model: Path = typer.Option(None, help="SVM model JSON (method svm; default: the shipped model)"),
+    modality: str = typer.Option("auto", help="shipped SVM model: visible, thermal, or auto (thermal when every "
+                                 "image is single-channel)"),
+    split: str = typer.Option("none", help="none, or time (labelled images: train or choose parameters on one "
+                              "half, score the other, both ways)"),
     imu_sigma_deg: float = typer.Option(0.2, help="IMU attitude noise added to the true attitude (method imu)"),
     threads: int = typer.Option(1, help="cv2.setNumThreads"),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object"),
     per_image: bool = typer.Option(False, help="include per-image errors in the JSON"),
 ) -> None:
-    """Errors of METHOD against ground truth: position at the centre column and angle."""
+    """Errors of METHOD against ground truth: position at the centre column and angle.
+
+    An SVM model never scores its training images: they are left out (counted in
+    excluded_training_images), and a simulated preset and seed it was trained on is refused.
+
+    JSON keys: method, n, median_position_error_px, median_position_error_frac, median_angle_error_deg,
+    p95_position_error_frac, ms_per_image_median; with --split time: method, split, n, folds, held_out
+    """
     import cv2
     import numpy as np
 
-    from seawatch.eval.horizon import evaluate
+    from seawatch.eval.horizon import evaluate, evaluate_time_split
 
     cv2.setNumThreads(int(threads))
-    samples = _horizon_samples(simulate, bag, images, labels, frames, weather, sea_state, time_of_day, seed)
-    kwargs: dict[str, Any] = {}
-    base, _, fused = method.partition("+")
-    image_method = fused if base == "imu" and fused else None
-    if (image_method or base) == "svm":
-        model, samples = _svm_model(samples, svm_model, svm_train_every, simulate, weather, sea_state,
-                                    time_of_day, seed)
-        if image_method:
-            kwargs["image_kwargs"] = {"model": model}
+    if split not in ("none", "time") or (split == "time" and images is None):
+        raise typer.BadParameter("--split: none, or time with --images and --labels")
+    try:
+        samples = _horizon_samples(simulate, bag, images, labels, frames, weather, sea_state, time_of_day, seed)
+        base, _, fused = method.partition("+")
+        image_method = fused if base == "imu" and fused else None
+        model = _svm_model(svm_model, modality, samples) if (image_method or base) == "svm" else None
+        if split == "time":
+            result = evaluate_time_split(samples, method, model, labels.name if labels else None)
         else:
-            kwargs["model"] = model
-    elif image_method:
-        kwargs["image_kwargs"] = {}
-    if image_method:
-        kwargs["image_method"] = image_method
-    result = evaluate(samples, base, imu_sigma_rad=float(np.radians(imu_sigma_deg)), **kwargs)
-    result["method"] = method
+            excluded = 0
+            kwargs: dict[str, Any] = {"model": model} if model is not None else {}
+            if model is not None:
+                samples, excluded = _honest_samples(samples, model, simulate, seed, svm_model or "shipped")
+            if image_method:
+                kwargs = {"image_method": image_method, "image_kwargs": kwargs}
+            result = evaluate(samples, base, imu_sigma_rad=float(np.radians(imu_sigma_deg)), **kwargs)
+            result.update(method=method, excluded_training_images=excluded)
+    except ValueError as exc:
+        fail(f"error: {exc}")
     if not per_image:
         result.pop("per_image", None)
     if as_json:
@@ -371,7 +402,12 @@ def detection(
     as_json: bool = typer.Option(False, "--json", help="print JSON"),
     markdown: str | None = typer.Option(None, help="print markdown table rows, this run name in the first column"),
 ) -> None:
-    """AP50/AP35 per class and per range band, precision/recall, TP/FP, range error, with and without eq. 32."""
+    """AP50/AP35 per class and per range band, precision/recall, TP/FP, range error, with and without eq. 32.
+
+    JSON keys: eq32, no_eq32, water_search (the classical detector's modes, each with frames,
+    n_truth, AP50, AP35, classes, bands, range_error); --detector flow: flow; --images with
+    --coco: water_search
+    """
     _check_detection_options(weather, detector, horizon, bag, sea_state)
     if bag is not None:
         result = _detect_bag(bag, camera, frames, detector, horizon, attitude_sigma_deg, window, every)
@@ -438,12 +474,26 @@ def doc_tables(named: dict[str, dict]) -> str:
 @eval_app.command("detection-tables")
 def detection_tables(
     results: list[str] = typer.Argument(..., help="NAME=FILE.json pairs of saved `eval detection --json` results"),
+    as_json: bool = JSON_OPTION,
 ) -> None:
-    """Print the markdown tables of docs/camera-detection.md from saved results."""
+    """Print the markdown tables of docs/camera-detection.md from saved results.
+
+    JSON keys: runs (the names), markdown (the tables)
+    """
     named = {}
     for item in results:
         name, sep, path = item.partition("=")
         if not sep or not Path(path).exists():
             fail(f"eval detection-tables: expected NAME=FILE.json with an existing file, got {item!r}")
-        named[name] = json.loads(Path(path).read_text())
-    typer.echo(doc_tables(named))
+        try:
+            named[name] = json.loads(Path(path).read_text())
+        except json.JSONDecodeError as exc:
+            fail(f"eval detection-tables: {path}: not JSON: {exc}")
+    try:
+        markdown = doc_tables(named)
+    except (KeyError, TypeError, ValueError) as exc:
+        fail(f"eval detection-tables: not an `eval detection --json` result: {type(exc).__name__}: {exc}")
+    if as_json:
+        print_json({"runs": list(named), "markdown": markdown})
+    else:
+        typer.echo(markdown)

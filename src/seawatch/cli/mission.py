@@ -2,8 +2,9 @@
 
 Runs :func:`seawatch.pipeline.closed_loop.run_many` (issue 9), one seed after the other here, or
 one seed per Dask task with ``--workers N`` (a local cluster) or ``--scheduler tcp://host:port``
-(the same results, seed for seed; ``docs/batch.md``); ``--json`` writes the summary (figures and
-one row per seed) so that the tables of ``docs/missions.md`` can be regenerated.
+(the same results, seed for seed; ``docs/batch.md``); ``--out FILE`` writes the summary (figures
+and one row per seed) so that the tables of ``docs/missions.md`` can be regenerated, ``--json``
+prints the same document on stdout.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from pathlib import Path
 
 import typer
 
-from seawatch.cli._format import to_json
+from seawatch.cli._format import JSON_OPTION, print_json, say, to_json
 from seawatch.cli.batch import SCHEDULER, engine_client
 
 __all__ = ["mission"]
@@ -34,37 +35,39 @@ def mission(
     workers: int | None = typer.Option(None, "--workers", min=0, help="run the seeds on a local Dask cluster of "
                                        "this many processes (default: one after the other here)"),
     scheduler: str | None = SCHEDULER,
-    json_path: Path | None = typer.Option(None, "--json", help="write the summary as JSON here ('-': stdout)"),
+    out: Path | None = typer.Option(None, "--out", help="write the summary (the --json document) to this file"),
+    as_json: bool = JSON_OPTION,
 ) -> None:
-    """Run a mission in closed loop; print success rate, collisions, violations, clearance, time."""
+    """Run a mission in closed loop; print success rate, collisions, violations, clearance, time.
+
+    JSON keys: runs, success_rate, collisions, violations, min_clearance_m, mean_time_s, failures,
+    runs_detail (one row per seed)
+    """
     from seawatch.pipeline.closed_loop import check_mission_args, run_many, summary_json
 
     try:
         check_mission_args(name, perception)
     except ValueError as exc:
         raise typer.BadParameter(str(exc)) from None
-    quiet = json_path is not None and str(json_path) == "-"
 
     def progress(o):
-        if not quiet:
-            typer.echo(f"seed {o.seed}: {'ok' if o.success else 'FAIL ' + o.reason}, t={o.time_s:.1f} s, "
-                       f"collisions={o.collisions}, violations={o.violations}, "
-                       f"clearance={o.min_clearance_m:.2f} m, wall={o.wall_s:.1f} s", err=False)
+        say(f"seed {o.seed}: {'ok' if o.success else 'FAIL ' + o.reason}, t={o.time_s:.1f} s, "
+            f"collisions={o.collisions}, violations={o.violations}, "
+            f"clearance={o.min_clearance_m:.2f} m, wall={o.wall_s:.1f} s")
 
     with engine_client(scheduler, workers, local_by_default=False) as client:
         summary = run_many(name, range(seed, seed + runs), perception, progress, client=client)
-    line = _summary_line(name, perception, summary)
-    if json_path is not None:
-        text = to_json(summary_json(summary), indent=1)
-        if quiet:
-            typer.echo(text)
-        else:
-            json_path.write_text(text + "\n")
-    if not quiet:
-        typer.echo(line)
+    document = summary_json(summary)
+    if out is not None:
+        out.write_text(to_json(document, indent=1, clean=True) + "\n")
     if plot is not None:
         from seawatch.pipeline.closed_loop import plot_outcome
 
         plot_outcome(summary["outcomes"][0], plot)
-        if not quiet:
-            typer.echo(f"wrote {plot}")
+    if as_json:
+        print_json(document)
+        return
+    say(_summary_line(name, perception, summary))
+    for path in (out, plot):
+        if path is not None:
+            say(f"wrote {path}")

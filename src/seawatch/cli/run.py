@@ -13,7 +13,7 @@ from pathlib import Path
 
 import typer
 
-from seawatch.cli._format import console, fail, fmt, print_json, say, table
+from seawatch.cli._format import JSON_OPTION, console, fail, fmt, print_json, say, table
 
 __all__ = ["SET_OPTION", "bench", "config_overrides", "convert", "demo", "inspect", "run", "topic_map_option"]
 
@@ -96,6 +96,13 @@ def _print_run_summary(result) -> None:
         say(line)
 
 
+def _run_document(result) -> dict:
+    """The ``--json`` document of ``run`` and ``demo``: the output folder, the number of obstacle
+    reports and the run's summary (what ``summary.json`` holds)."""
+    return {"out_dir": None if result.out_dir is None else str(result.out_dir), "reports": result.reports,
+            "summary": result.summary.model_dump(mode="json")}
+
+
 def _run_options(mcap: bool, report: bool, progress: bool, workers: bool | None):
     from seawatch.pipeline import RunOptions
 
@@ -151,8 +158,12 @@ def demo(
     quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress bars"),
     camera_rate: float = _CAMERA_RATE,
     detect_scale: float = _DETECT_SCALE,
+    as_json: bool = JSON_OPTION,
 ) -> None:
-    """Simulate the harbor mission with every sensor, run the whole pipeline on the bag, score it."""
+    """Simulate the harbor mission with every sensor, run the whole pipeline on the bag, score it.
+
+    JSON keys: bag, out_dir, simulated_s, record_wall_s, reports, summary, warnings
+    """
     from seawatch.demo import run_demo
 
     say("[bold]seawatch demo[/bold]: simulates the harbor scenario with every sensor (camera, lidar, "
@@ -163,6 +174,10 @@ def demo(
     options = _run_options(True, True, progress, None)
     overrides = config_overrides(None, camera_rate, detect_scale)
     result = run_demo(out, duration_s=duration, seed=seed, progress=progress, options=options, overrides=overrides)
+    if as_json:
+        print_json({"bag": str(result.bag), "simulated_s": result.simulated_s, "record_wall_s": result.record_wall_s,
+                    "warnings": result.warnings, **_run_document(result)})
+        return
     console.print(_results_table(result, f"harbor, seed {seed}: {result.simulated_s:.0f} s simulated"))
     say(f"recording: {result.bag} (simulation {result.record_wall_s:.1f} s wall). tracks = confirmed at the "
         "end; GOSPA (c = 20 m, p = 2, alpha = 2), coverage, false tracks and RMSE over the objects within "
@@ -192,8 +207,12 @@ def run(
     fusion_rate: float | None = typer.Option(None, "--fusion-rate", help="fusion ticks and obstacle reports per "
                                              "second (tracking.fusion_rate_hz, default 10)"),
     assignments: list[str] = SET_OPTION,
+    as_json: bool = JSON_OPTION,
 ) -> None:
-    """Run every sensor chain, tracking and fusion on a recording; write reports, MCAP log and HTML report."""
+    """Run every sensor chain, tracking and fusion on a recording; write reports, MCAP log and HTML report.
+
+    JSON keys: out_dir, reports, summary
+    """
     from seawatch.config import ConfigError, load_config
     from seawatch.pipeline import process_bag
     from seawatch.pipeline.run import RunError
@@ -212,9 +231,12 @@ def run(
         fail(str(exc), code=1)
     except (ValueError, FileNotFoundError) as exc:
         fail(str(exc))
-    console.print(_results_table(result, f"{input_bag.name}: {sum(result.messages.values())} messages, "
-                                 f"{result.reports} obstacle reports"))
-    _print_run_summary(result)
+    if as_json:
+        print_json(_run_document(result))
+    else:
+        console.print(_results_table(result, f"{input_bag.name}: {sum(result.messages.values())} messages, "
+                                     f"{result.reports} obstacle reports"))
+        _print_run_summary(result)
     if result.summary.interrupted_by is not None:  # every output was finished; say it was cut short
         say(f"[yellow]interrupted by {result.summary.interrupted_by}[/yellow]")
         raise typer.Exit(143 if result.summary.interrupted_by == "SIGTERM" else 130)
@@ -227,7 +249,10 @@ def inspect(
     remap: list[str] = typer.Option([], "--remap", help="TOPIC:=SENSOR mapping, as for run (repeatable)"),
     as_json: bool = typer.Option(False, "--json", help="one JSON document on stdout"),
 ) -> None:
-    """List a recording's topics, types, rates, frames and time span, and which sensor each feeds."""
+    """List a recording's topics, types, rates, frames and time span, and which sensor each feeds.
+
+    JSON keys: path, span_s, topics, config, sensors_without_topic
+    """
     from seawatch.config import ConfigError, load_config
     from seawatch.io.bag import BagError, BagReader
     from seawatch.io.bag.inspect import inspect_bag
@@ -270,14 +295,22 @@ def convert(
                                             "'/truth/*' (repeatable; '/sim/*' and '/truth/*' make a copy "
                                             "like a real recording)"),
     overwrite: bool = typer.Option(False, "--overwrite", help="replace DST if it exists"),
+    as_json: bool = JSON_OPTION,
 ) -> None:
-    """Copy every message of a ROS 2 bag into a rosbag2 sqlite3 folder or a ROS 1 bag."""
+    """Copy every message of a ROS 2 bag into a rosbag2 sqlite3 folder or a ROS 1 bag.
+
+    JSON keys: dst, format, total, messages (per topic), excluded_topics
+    """
     from seawatch.io.convert import convert_bag
 
     try:
         result = convert_bag(src, dst, format, exclude_topics=exclude_topic, overwrite=overwrite)
     except (ValueError, FileNotFoundError, TypeError) as exc:  # BagError is a ValueError
         fail(str(exc))
+    if as_json:
+        print_json({"dst": str(result.dst), "format": result.format, "total": result.total,
+                    "messages": result.messages, "excluded_topics": list(result.excluded_topics)})
+        return
     for topic, count in sorted(result.messages.items()):
         typer.echo(f"{count:8d}  {topic}")
     if result.excluded_topics:
@@ -310,12 +343,19 @@ def bench(
     seed: int = typer.Option(1, "--seed"),
     peer: bool = typer.Option(True, "--peer/--no-peer", help="also run the peer: the execution mode the default did not choose (one process, or child processes)"),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress bars"),
+    as_json: bool = JSON_OPTION,
 ) -> None:
-    """Per-stage latency and whole-pipeline real-time factor on a fixed simulated mission (harbor, all sensors)."""
+    """Per-stage latency and whole-pipeline real-time factor on a fixed simulated mission (harbor, all sensors).
+
+    JSON keys: written (the --out file), mission, machine, runs (what the file holds)
+    """
     from seawatch.pipeline.bench import run_bench
 
     report = run_bench(cache, out, duration_s=duration, seed=seed, sequential_peer=peer,
                        progress=not quiet and sys.stderr.isatty())
+    if as_json:
+        print_json({"written": str(out), **report})
+        return
     console.print(_bench_table(report, seed, duration))
     runs = report["runs"]
     for name, r in runs.items():

@@ -6,16 +6,19 @@ from pathlib import Path
 
 import typer
 
-from seawatch.cli._format import fail, print_table, say
+from seawatch.cli._format import JSON_OPTION, fail, print_json, print_table, say
 
 __all__ = ["simulate"]
 
 
-def _print_presets() -> None:
+def _print_presets(as_json: bool) -> None:
     from seawatch.sim.presets import PRESET_DESCRIPTIONS, preset_names
 
-    print_table(({"preset": name, "description": PRESET_DESCRIPTIONS[name]} for name in preset_names()),
-                ["preset", "description"], title="Scenario presets (seawatch simulate --scenario NAME)")
+    rows = [{"preset": name, "description": PRESET_DESCRIPTIONS[name]} for name in preset_names()]
+    if as_json:
+        print_json({"presets": rows})
+    else:
+        print_table(rows, ["preset", "description"], title="Scenario presets (seawatch simulate --scenario NAME)")
 
 
 def _resolve_scenario(scenario: str, seed: int | None, duration: float | None):
@@ -46,6 +49,14 @@ def _resolve_scenario(scenario: str, seed: int | None, duration: float | None):
     return resolved, config_dir
 
 
+def _recording_document(out: Path, result) -> dict:
+    return {"written": str(out), "messages": result.messages, "size_bytes": result.size_bytes,
+            "topics": {topic: {"type": result.types[topic], "messages": count} for topic, count in result.counts.items()},
+            "duration_s": result.duration_s, "wall_time_s": result.wall_time_s,
+            "real_time_factor": result.real_time_factor, "warnings": result.warnings,
+            "interrupted": result.interrupted}
+
+
 def _print_recording(out: Path, result) -> None:
     """Messages per topic, the timing line and the recorder's warnings."""
     rows = [{"topic": topic, "type": result.types[topic], "messages": str(count)}
@@ -67,17 +78,26 @@ def simulate(
     masks: bool = typer.Option(False, "--masks", help="also record ground-truth masks (PNG)"),
     no_progress: bool = typer.Option(False, "--no-progress", help="no progress bar"),
     list_: bool = typer.Option(False, "--list", help="list the scenario presets and exit"),
+    as_json: bool = JSON_OPTION,
 ) -> None:
-    """Simulate a scenario and record every sensor, ground truth and TF into one ROS 2 MCAP bag."""
+    """Simulate a scenario and record every sensor, ground truth and TF into one ROS 2 MCAP bag.
+
+    JSON keys: written, messages, size_bytes, topics (type and messages per topic), duration_s,
+    wall_time_s, real_time_factor, warnings, interrupted; with --list: presets; with
+    --dump-scenario: written, scenario
+    """
     if list_:
-        _print_presets()
+        _print_presets(as_json)
         return
     resolved, config_dir = _resolve_scenario(scenario, seed, duration)
     if dump_scenario is not None:
         from seawatch.config.scenario import scenario_to_yaml
 
         dump_scenario.write_text(scenario_to_yaml(resolved), encoding="utf-8")
-        say(f"wrote {dump_scenario}")
+        if as_json:
+            print_json({"written": str(dump_scenario), "scenario": resolved.name})
+        else:
+            say(f"wrote {dump_scenario}")
         return
     out = out if out is not None else Path(f"{resolved.name}.mcap")
     if out.suffix != ".mcap":
@@ -92,6 +112,9 @@ def simulate(
     except ConfigError as exc:
         fail(f"invalid platform config\n{exc}")
     result = record(world, out, progress=not no_progress, with_masks=masks)
-    _print_recording(out, result)
+    if as_json:
+        print_json(_recording_document(out, result))
+    else:
+        _print_recording(out, result)
     if result.interrupted:
         raise typer.Exit(130)

@@ -1,26 +1,35 @@
 """Obstacle report: versioned JSON (one message per update with all obstacles), NMEA TTM/TLL,
 and a UDP sender.
 
-JSON schema ``seawatch.obstacle_report`` version 1 (documented in docs/tracking.md)::
+JSON schema ``seawatch.obstacle_report`` version 2 (every field, unit and convention:
+docs/outputs.md; the JSON Schema: ``seawatch/schemas/obstacle_report.schema.json``, built from
+:mod:`seawatch.io.report_schema`)::
 
-    {"schema": "seawatch.obstacle_report", "version": 1, "stamp_ns": int, "frame_id": str,
-     "ownship": {"latitude_deg", "longitude_deg", "position": [x, y, z]} | null,
-     "obstacles": [{"id", "stamp_ns", "label", "label_probability",
-        "position": [x, y, z], "position_covariance": 3x3, "orientation_rad",
+    {"schema": "seawatch.obstacle_report", "version": 2, "stamp_ns": int, "frame_id": str,
+     "ownship": {"latitude_deg", "longitude_deg", "position": [x, y, z], "speed_over_ground_mps",
+                 "course_over_ground_true_rad", "heading_true_rad"} | null,
+     "obstacles": [{"id", "status": "confirmed", "stamp_ns", "label", "label_probability",
+        "position": [x, y, z], "position_covariance": 3x3, "yaw_enu_rad",
         "size_m": [length, width, height], "velocity": [vx, vy, vz], "velocity_covariance": 3x3,
         "hull_2d": [[x, y], ...], "area_m2", "latitude_deg", "longitude_deg",
-        "course_over_ground_rad", "speed_over_ground_mps", "range_m", "bearing_rad",
+        "course_over_ground_true_rad", "speed_over_ground_mps", "range_m", "bearing_true_rad",
         "cpa_m", "tcpa_s", "source_tracks": {sensor: track id}, "nmea_target": 0-99 | null}],
-     "lost": [{"id", "nmea_target"}]}
+     "tentative": [the same, "status": "tentative"],
+     "lost": [{"id", "nmea_target"}], "stale": bool, "input_age_s": {sensor: s | null}}
 
-Fields follow Table I of the asv_perception paper plus geodetic position, COG/SOG and CPA/TCPA;
-``nmea_target`` is the obstacle's TTM/TLL target number (stable while it is reported, reused only
-after it is gone: :class:`~seawatch.io.nmea.TargetNumbers`), ``lost`` the obstacles of the last
-report that are gone (each gets one TTM with status ``L`` in ``nmea.txt``). The JSON Schema is
-``seawatch/schemas/obstacle_report.schema.json`` (:mod:`seawatch.io.report_schema`).
-Positions in the report's ``frame_id`` (ENU: x east, y north), COG and bearings clockwise from
-true north in radians. CPA/TCPA relative to the ownship (straight-line motion of both); a
-receding target has TCPA 0 and CPA its current range.
+One angle convention per suffix: ``*_true_rad`` clockwise from true north in ``[0, 2 pi)``,
+``*_enu_rad`` counter-clockwise from east (ENU yaw). Positions in the report's ``frame_id``
+(ENU: x east, y north). Unknown is ``null``, never 0: a size no ranging sensor measured, a yaw
+without a box, a speed whose velocity is not known yet. Fields follow Table I of the
+asv_perception paper plus geodetic position, COG/SOG and CPA/TCPA (relative to the own ship,
+straight-line motion of both; a receding target has TCPA 0 and CPA its current range).
+
+``obstacles`` are the confirmed (reported) fused obstacles, ``tentative`` those in acquisition
+(:meth:`seawatch.tracking.track_fusion.TrackFusion.tentative_obstacles`); both take NMEA target
+numbers (``nmea_target``, stable while reported, reused only after the target is gone:
+:class:`~seawatch.io.nmea.TargetNumbers`); ``lost`` lists those of the last report that are
+gone. NMEA: a TTM and a TLL with status ``T`` per confirmed obstacle, ``Q`` per tentative one,
+one TTM with ``L`` per lost one.
 
 :class:`UdpReportSender` sends the JSON and the NMEA sentences to ``127.0.0.1`` by default. A
 send error (an unreachable or misbehaving peer: ICMP port unreachable, a full buffer) is counted
@@ -36,6 +45,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from seawatch.geometry.angles import wrap_angle
 from seawatch.geometry.geodesy import LocalTangentPlane, yaw_enu_to_bearing
 from seawatch.io.nmea import TargetNumbers, hdt_sentence, rmc_sentence, tll_sentence, ttm_sentence
 from seawatch.types import Obstacle
@@ -46,12 +56,13 @@ __all__ = [
     "UdpReportSender",
     "cpa_tcpa",
     "obstacle_report",
+    "report_entries",
     "report_json",
     "report_nmea",
 ]
 
 REPORT_SCHEMA = "seawatch.obstacle_report"
-REPORT_VERSION = 1
+REPORT_VERSION = 2
 
 
 def cpa_tcpa(rel_position, rel_velocity) -> tuple[float, float]:
@@ -62,12 +73,13 @@ def cpa_tcpa(rel_position, rel_velocity) -> tuple[float, float]:
     return float(cpa[0]), float(t[0])
 
 
-def _finite_list(a):
-    return [float(x) if math.isfinite(float(x)) else None for x in np.ravel(a)]
+def _known_extents(size) -> list[float | None]:
+    """An obstacle's extents, each ``None`` where unknown (0: no ranging sensor measured it)."""
+    return [float(x) if math.isfinite(float(x)) and float(x) > 0 else None for x in np.ravel(size)]
 
 
 def _finite_rows(rows: np.ndarray) -> list[list[float | None]]:
-    """Each row of a float array as a list, non-finite values as ``None`` (as :func:`_finite_list`)."""
+    """Each row of a float array as a list, non-finite values as ``None``."""
     out = rows.tolist()
     if not np.isfinite(rows).all():
         out = [[x if math.isfinite(x) else None for x in row] for row in out]
@@ -99,30 +111,56 @@ def obstacle_report(
     max_speed_sigma_mps: float | None = None,
     input_age_s: Mapping[str, float | None] | None = None,
     stale: bool = False,
+    tentative: Sequence[Obstacle] = (),
 ) -> dict:
     """The report dict (schema above); ``plane`` converts ENU positions to lat/lon.
 
-    ``target_numbers``: obstacle id -> NMEA target number (:class:`~seawatch.io.nmea.TargetNumbers`,
-    kept by the caller so numbers stay put from report to report; default: numbered within this
-    report); ``lost``: ``(id, number)`` of the obstacles gone since the last report;
-    ``ownship_heading_rad``: the own ship's ENU yaw (its RMC/HDT sentences need it);
-    ``max_speed_sigma_mps``: an obstacle's speed and course are reported (else ``None``) only once
-    the larger standard deviation of its horizontal velocity is at most this (a newly confirmed
-    track's velocity is still its prior: 5 m/s, "19-28 kn" for a buoy); ``input_age_s``: seconds
-    since each sensor's newest message (``None``: none yet), ``stale``: every ranging sensor has
-    been silent for too long (an empty report then does not mean "clear").
+    ``obstacles``: the confirmed obstacles; ``tentative``: those in acquisition (NMEA ``Q``);
+    ``target_numbers``: obstacle id -> NMEA target number of both
+    (:class:`~seawatch.io.nmea.TargetNumbers`, kept by the caller so numbers stay put from
+    report to report; default: numbered within this report); ``lost``: ``(id, number)`` of the
+    obstacles gone since the last report; ``ownship_heading_rad``: the own ship's ENU yaw (its
+    RMC/HDT sentences need it); ``max_speed_sigma_mps``: an obstacle's speed and course are
+    reported (else ``None``) only once the larger standard deviation of its horizontal velocity
+    is at most this (a newly confirmed track's velocity is still its prior: 5 m/s, "19-28 kn"
+    for a buoy); ``input_age_s``: seconds since each sensor's newest message (``None``: none
+    yet), ``stale``: every ranging sensor has been silent for too long (an empty report then
+    does not mean "clear").
 
     Vectorised over the obstacles (one PROJ call for all positions, NumPy for CPA, bearings
     and speeds) with the same floating-point operations as the per-obstacle formulas, so the
     numbers are bit-identical to the scalar CPA formula and ``plane.enu_to_geodetic`` per
     obstacle (tested).
     """
+    confirmed, pending = list(obstacles), list(tentative)
+    everything = confirmed + pending
     if target_numbers is None:
-        target_numbers = TargetNumbers().update([ob.obstacle_id for ob in obstacles])[0]
-    numbers = target_numbers
+        target_numbers = TargetNumbers().update([ob.obstacle_id for ob in everything])[0]
     own = np.asarray(ownship_position, dtype=np.float64)
     own_v = np.asarray(ownship_velocity, dtype=np.float64)
-    obstacles = list(obstacles)
+    statuses = ["confirmed"] * len(confirmed) + ["tentative"] * len(pending)
+    ownship, items = _entries(everything, statuses, plane, own, own_v, target_numbers, max_speed_sigma_mps)
+    if ownship is not None:
+        ownship["heading_true_rad"] = (None if ownship_heading_rad is None
+                                       else float(yaw_enu_to_bearing(float(ownship_heading_rad))))
+    return {
+        "schema": REPORT_SCHEMA,
+        "version": REPORT_VERSION,
+        "stamp_ns": int(stamp_ns),
+        "frame_id": frame_id,
+        "ownship": ownship,
+        "obstacles": items[: len(confirmed)],
+        "tentative": items[len(confirmed):],
+        "lost": [{"id": int(i), "nmea_target": int(n)} for i, n in lost],
+        "stale": bool(stale),
+        "input_age_s": {k: (None if v is None else round(float(v), 3)) for k, v in (input_age_s or {}).items()},
+    }
+
+
+def _entries(obstacles: list[Obstacle], statuses: list[str], plane: LocalTangentPlane | None, own: np.ndarray,
+             own_v: np.ndarray, numbers: Mapping[int, int | None],
+             max_speed_sigma_mps: float | None) -> tuple[dict | None, list[dict]]:
+    """The own ship's entry (``None`` without ``plane``) and one entry per obstacle."""
     n = len(obstacles)
     pos = np.array([ob.position for ob in obstacles], np.float64).reshape(n, 3)
     vel = np.array([ob.velocity for ob in obstacles], np.float64).reshape(n, 3)
@@ -139,12 +177,11 @@ def obstacle_report(
         lat_all, lon_all = np.atleast_1d(lat_all).tolist(), np.atleast_1d(lon_all).tolist()
         for k, i in enumerate(need, start=1):
             lats[i], lons[i] = lat_all[k], lon_all[k]
+        moving = math.hypot(own_v[0], own_v[1]) >= 0.01
         ownship = {"latitude_deg": lat_all[0], "longitude_deg": lon_all[0], "position": own.tolist(),
                    "speed_over_ground_mps": float(math.hypot(own_v[0], own_v[1])),
-                   "course_over_ground_rad": None if math.hypot(own_v[0], own_v[1]) < 0.01
-                   else float(yaw_enu_to_bearing(math.atan2(own_v[1], own_v[0]))),
-                   "heading_true_rad": None if ownship_heading_rad is None
-                   else float(yaw_enu_to_bearing(float(ownship_heading_rad)))}
+                   "course_over_ground_true_rad": float(yaw_enu_to_bearing(math.atan2(own_v[1], own_v[0])))
+                   if moving else None}
     speed: list[float | None] = np.hypot(vel[:, 0], vel[:, 1]).tolist()
     rng = np.hypot(rel[:, 0], rel[:, 1]).tolist()
     course = np.atleast_1d(yaw_enu_to_bearing(
@@ -160,43 +197,35 @@ def obstacle_report(
     cpa_l, tcpa_l = cpa.tolist(), tcpa.tolist()
     items = []
     for i, ob in enumerate(obstacles):
+        size = _known_extents(ob.size)
         items.append(
             {
                 "id": ob.obstacle_id,
+                "status": statuses[i],
                 "stamp_ns": ob.stamp_ns,
                 "label": ob.label,
                 "label_probability": ob.label_probability,
                 "position": positions[i],
                 "position_covariance": np.asarray(ob.position_covariance).tolist(),
-                "orientation_rad": ob.orientation,
-                "size_m": _finite_list(ob.size),
+                "yaw_enu_rad": None if size[0] is None else float(wrap_angle(ob.orientation)),
+                "size_m": size,
                 "velocity": velocities[i],
                 "velocity_covariance": np.asarray(ob.velocity_covariance).tolist(),
-                "hull_2d": [] if ob.hull_2d is None else np.asarray(ob.hull_2d).tolist(),
-                "area_m2": ob.area_m2,
+                "hull_2d": None if ob.hull_2d is None or not len(ob.hull_2d) else np.asarray(ob.hull_2d).tolist(),
+                "area_m2": ob.area_m2 if ob.area_m2 > 0 else None,
                 "latitude_deg": lats[i],
                 "longitude_deg": lons[i],
-                "course_over_ground_rad": course[i],
+                "course_over_ground_true_rad": course[i],
                 "speed_over_ground_mps": speed[i],
                 "range_m": rng[i],
-                "bearing_rad": bearing[i],
+                "bearing_true_rad": bearing[i],
                 "cpa_m": cpa_l[i],
                 "tcpa_s": tcpa_l[i],
                 "source_tracks": dict(ob.source_tracks),
                 "nmea_target": numbers.get(ob.obstacle_id),
             }
         )
-    return {
-        "schema": REPORT_SCHEMA,
-        "version": REPORT_VERSION,
-        "stamp_ns": int(stamp_ns),
-        "frame_id": frame_id,
-        "ownship": ownship,
-        "obstacles": items,
-        "lost": [{"id": int(i), "nmea_target": int(n)} for i, n in lost],
-        "stale": bool(stale),
-        "input_age_s": {k: (None if v is None else round(float(v), 3)) for k, v in (input_age_s or {}).items()},
-    }
+    return ownship, items
 
 
 def report_json(report: dict) -> bytes:
@@ -204,36 +233,45 @@ def report_json(report: dict) -> bytes:
 
 
 def report_nmea(report: dict, previous: Mapping[int, dict] | None = None) -> list[str]:
-    """The own ship's RMC and HDT (when the report knows its position and heading), TTM
-    (status ``T``) for every obstacle with a target number, TLL for those with a
-    latitude/longitude, and a last TTM with status ``L`` for each lost target whose previous
-    state is in ``previous`` (obstacle id -> its entry of the last report)."""
+    """The own ship's RMC and HDT (when the report knows its position and heading), one TTM
+    with status ``L`` for each lost target whose previous state is in ``previous`` (obstacle id
+    -> its entry of the last report), then a TTM and (with a latitude/longitude) a TLL for every
+    obstacle with a target number: status ``T`` for the confirmed ones, ``Q`` for the tentative
+    ones."""
     out = []
     own = report.get("ownship")
+    stamp_ns = report["stamp_ns"]
     if own is not None and own.get("speed_over_ground_mps") is not None:
         out.append(rmc_sentence(own["latitude_deg"], own["longitude_deg"], own["speed_over_ground_mps"],
-                                own["course_over_ground_rad"], report["stamp_ns"]))
+                                own["course_over_ground_true_rad"], stamp_ns))
         if own.get("heading_true_rad") is not None:
             out.append(hdt_sentence(own["heading_true_rad"]))
-    for ob in report["obstacles"]:
-        number = ob.get("nmea_target")
-        if number is None:  # more than 100 obstacles at once: it has no number to be sent with
-            continue
-        out.append(_ttm(ob, number, report["stamp_ns"], "T"))
-        if ob["latitude_deg"] is not None and ob["longitude_deg"] is not None:
-            out.append(
-                tll_sentence(number, ob["latitude_deg"], ob["longitude_deg"], report["stamp_ns"], ob["label"])
-            )
+    # the lost first: a number freed in this report may already name a new target below
     for gone in report.get("lost", []):
         last = (previous or {}).get(gone["id"])
         if last is not None:
-            out.append(_ttm(last, gone["nmea_target"], report["stamp_ns"], "L"))
+            out.append(_ttm(last, gone["nmea_target"], stamp_ns, "L"))
+    for key, status in (("obstacles", "T"), ("tentative", "Q")):
+        for ob in report.get(key, []):
+            number = ob.get("nmea_target")
+            if number is None:  # more than 100 obstacles at once: it has no number to be sent with
+                continue
+            out.append(_ttm(ob, number, stamp_ns, status))
+            if ob["latitude_deg"] is not None and ob["longitude_deg"] is not None:
+                out.append(tll_sentence(number, ob["latitude_deg"], ob["longitude_deg"], stamp_ns, ob["label"],
+                                        status=status))
     return out
 
 
+def report_entries(report: dict) -> dict[int, dict]:
+    """Obstacle id -> its entry, confirmed and tentative: the ``previous`` of the next
+    :func:`report_nmea`."""
+    return {ob["id"]: ob for key in ("obstacles", "tentative") for ob in report.get(key, [])}
+
+
 def _ttm(ob: dict, number: int, stamp_ns: int, status: str) -> str:
-    return ttm_sentence(number, ob["range_m"], ob["bearing_rad"], ob["speed_over_ground_mps"],
-                        ob["course_over_ground_rad"], ob["cpa_m"], ob["tcpa_s"], stamp_ns, name=ob["label"],
+    return ttm_sentence(number, ob["range_m"], ob["bearing_true_rad"], ob["speed_over_ground_mps"],
+                        ob["course_over_ground_true_rad"], ob["cpa_m"], ob["tcpa_s"], stamp_ns, name=ob["label"],
                         status=status)
 
 
@@ -248,6 +286,7 @@ class UdpReportSender:
         self.sent = 0
         self.errors = 0
         self.last_error: str | None = None
+        self._previous: dict[int, dict] = {}  # the last report's obstacles, for the TTM of a lost one
 
     def _send(self, payload: bytes, address) -> None:
         try:
@@ -259,8 +298,9 @@ class UdpReportSender:
 
     def send(self, report: dict) -> None:
         self._send(report_json(report), self.json_address)
-        for sentence in report_nmea(report):
+        for sentence in report_nmea(report, self._previous):
             self._send((sentence + "\r\n").encode("ascii"), self.nmea_address)
+        self._previous = report_entries(report)
 
     def close(self) -> None:
         self._socket.close()

@@ -1,18 +1,33 @@
-"""The obstacle report's schema as pydantic models (``seawatch.obstacle_report`` version 1).
+"""The obstacle report's schema as pydantic models (``seawatch.obstacle_report`` version 2).
 
 :func:`seawatch.io.report.obstacle_report` builds the dict; these models state each field's
 unit and angle convention, validate a report read back (``ObstacleReport.model_validate_json``),
-and give the JSON Schema that ships in the package
-(``seawatch/schemas/obstacle_report.schema.json``).
+and give the JSON Schema (draft 2020-12) that ships in the package
+(``seawatch/schemas/obstacle_report.schema.json``, copied to ``docs/schemas/``).
+
+One angle convention per suffix: ``*_true_rad`` is clockwise from true north in ``[0, 2 pi)``
+(a compass bearing, as NMEA), ``*_enu_rad`` counter-clockwise from east (REP 103 yaw in the
+ENU frame). Unknown values are ``null``, never 0.
+
+Version 2 (from 1): ``orientation_rad`` -> ``yaw_enu_rad``, ``bearing_rad`` ->
+``bearing_true_rad``, ``course_over_ground_rad`` -> ``course_over_ground_true_rad`` (obstacles
+and own ship); sizes, yaw, hull and area ``null`` where unknown (were 0 and ``[]``); the
+``tentative`` list and each obstacle's ``status``.
 """
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from seawatch.geometry.angles import TWO_PI
+
 __all__ = ["OBSTACLE_REPORT_SCHEMA", "LostTarget", "ObstacleReport", "Ownship", "ReportedObstacle"]
+
+_TRUE = "clockwise from true north, [0, 2 pi)"
+#: a measured extent or area: > 0 (an unknown one is null, never 0)
+_Measured = Annotated[float, Field(gt=0)]
 
 
 class _Record(BaseModel):
@@ -20,39 +35,54 @@ class _Record(BaseModel):
 
 
 class Ownship(_Record):
-    latitude_deg: float
-    longitude_deg: float
-    position: list[float] = Field(description="[x, y, z] in the report's frame (ENU, m)")
-    speed_over_ground_mps: float | None = None
-    course_over_ground_rad: float | None = Field(None, description="clockwise from true north, [0, 2 pi)")
-    heading_true_rad: float | None = Field(None, description="clockwise from true north, [0, 2 pi)")
+    """The own ship at the report's stamp (its GNSS fix and IMU, in the local frame)."""
+
+    latitude_deg: float = Field(description="WGS 84 latitude (degrees, north positive)")
+    longitude_deg: float = Field(description="WGS 84 longitude (degrees, east positive)")
+    position: list[float] = Field(description="[x, y, z] of base_link in the report's frame (ENU, m)")
+    speed_over_ground_mps: float | None = Field(None, description="horizontal speed (m/s)")
+    course_over_ground_true_rad: float | None = Field(
+        None, ge=0, lt=TWO_PI, description=f"{_TRUE}; null when the boat does not move")
+    heading_true_rad: float | None = Field(
+        None, ge=0, lt=TWO_PI, description=f"where the bow points, {_TRUE}; null without attitude")
 
 
 class ReportedObstacle(_Record):
     """One fused obstacle (Table I of the asv_perception paper plus geodetic position, COG/SOG,
     range/bearing and CPA/TCPA)."""
 
-    id: int
-    stamp_ns: int
+    id: int = Field(description="fused obstacle id, unique within a run, kept from acquisition to loss")
+    status: Literal["confirmed", "tentative"] = Field(
+        description="confirmed (in 'obstacles', NMEA status T) or tentative (in 'tentative': in "
+        "acquisition, NMEA status Q)")
+    stamp_ns: int = Field(description="the report's time (ns since the Unix epoch)")
     label: str
     label_probability: float = Field(ge=0, le=1)
-    position: list[float | None] = Field(description="[x, y, z] in the report's frame: x east, y north (m)")
+    position: list[float | None] = Field(
+        description="[x, y, z] in the report's frame: x east, y north (m); z is 0 (tracking is planar)")
     position_covariance: list[list[float]] = Field(description="3x3, m^2")
-    orientation_rad: float = Field(description="heading of the box's long axis, counter-clockwise from east (ENU yaw)")
-    size_m: list[float | None] = Field(description="[length, width, height] (m); 0 where unknown")
+    yaw_enu_rad: float | None = Field(
+        description="yaw of the box's length axis, counter-clockwise from east (ENU), [-pi, pi); a "
+        "box measured by a ranging sensor has no bow and is in [-pi/2, pi/2); null without a box")
+    size_m: list[_Measured | None] = Field(
+        min_length=3, max_length=3,
+        description="[length, width, height] of the oriented box (m), from the newest detections of "
+        "a ranging sensor (height: the part above the water it saw); each null where unknown")
     velocity: list[float | None] = Field(description="[vx, vy, vz] in the report's frame (m/s)")
     velocity_covariance: list[list[float]] = Field(description="3x3, (m/s)^2")
-    hull_2d: list[list[float]] = Field(description="convex hull [[x, y], ...] in the report's frame (m)")
-    area_m2: float | None
-    latitude_deg: float | None
-    longitude_deg: float | None
-    course_over_ground_rad: float | None = Field(
-        description="clockwise from true north, [0, 2 pi); null until the velocity is known "
-        "(tracking.report_max_speed_sigma_mps)")
-    speed_over_ground_mps: float | None = Field(description="null until the velocity is known")
-    range_m: float = Field(description="horizontal distance from the own ship (m)")
-    bearing_rad: float = Field(description="from the own ship, clockwise from true north, [0, 2 pi)")
-    cpa_m: float = Field(description="closest point of approach, straight-line motion of both (m)")
+    hull_2d: list[list[float]] | None = Field(
+        description="footprint polygon [[x, y], ...] in the report's frame (m, counter-clockwise): "
+        "the corners of the oriented box; null without a box")
+    area_m2: _Measured | None = Field(description="footprint area (m^2); null without a box")
+    latitude_deg: float | None = Field(description="WGS 84; null before the first GNSS fix")
+    longitude_deg: float | None = Field(description="WGS 84; null before the first GNSS fix")
+    course_over_ground_true_rad: float | None = Field(
+        ge=0, lt=TWO_PI,
+        description=f"{_TRUE}; null until the velocity is known (tracking.report_max_speed_sigma_mps)")
+    speed_over_ground_mps: float | None = Field(description="m/s; null until the velocity is known")
+    range_m: float = Field(ge=0, description="horizontal distance from the own ship (m)")
+    bearing_true_rad: float = Field(ge=0, lt=TWO_PI, description=f"from the own ship, {_TRUE}")
+    cpa_m: float = Field(ge=0, description="closest point of approach, straight-line motion of both (m)")
     tcpa_s: float = Field(ge=0, description="time to CPA (s); 0 for a receding target")
     source_tracks: dict[str, int] = Field(description="sensor -> that sensor's track id")
     nmea_target: int | None = Field(
@@ -71,11 +101,13 @@ class ObstacleReport(_Record):
     """One line of ``obstacles.jsonl``: every obstacle at one fusion tick."""
 
     schema_: Literal["seawatch.obstacle_report"] = Field(alias="schema")
-    version: Literal[1]
-    stamp_ns: int
-    frame_id: str
-    ownship: Ownship | None
-    obstacles: list[ReportedObstacle]
+    version: Literal[2]
+    stamp_ns: int = Field(description="ns since the Unix epoch (the recording's clock)")
+    frame_id: str = Field(description="the local ENU frame of positions (map), anchored at the first GNSS fix")
+    ownship: Ownship | None = Field(description="null before the first GNSS fix")
+    obstacles: list[ReportedObstacle] = Field(description="the confirmed obstacles (status confirmed)")
+    tentative: list[ReportedObstacle] = Field(
+        default_factory=list, description="obstacles in acquisition, not confirmed yet (status tentative)")
     lost: list[LostTarget] = Field(default_factory=list, description="obstacles gone since the last report")
     stale: bool = Field(False, description="every ranging sensor silent for pipeline.stale_after_s: an "
                         "empty obstacle list does not mean clear")
@@ -83,4 +115,9 @@ class ObstacleReport(_Record):
         default_factory=dict, description="seconds since each sensor's newest message (null: none yet)")
 
 
-OBSTACLE_REPORT_SCHEMA = ObstacleReport.model_json_schema(by_alias=True)
+def _schema() -> dict:
+    schema = ObstacleReport.model_json_schema(by_alias=True)
+    return {"$schema": "https://json-schema.org/draft/2020-12/schema", **schema}
+
+
+OBSTACLE_REPORT_SCHEMA = _schema()

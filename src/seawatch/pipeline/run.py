@@ -458,12 +458,13 @@ class Run:
             try:
                 obstacles = self.fusion.to_obstacles(stamp)
                 if self.wants_reports:
-                    tentative = self.fusion.tentative_obstacles(stamp)
-                    numbers, lost = self.target_numbers.update([ob.obstacle_id for ob in [*obstacles, *tentative]])
                     ages, stale = self._input_ages(stamp)
                     if stale and self._withhold(ages, stamp):
-                        self.withheld_reports += 1
+                        self.withheld_reports += 1  # numbers stay taken: the next report says what is lost
                     else:
+                        tentative = self.fusion.tentative_obstacles(stamp)
+                        numbers, lost = self.target_numbers.update(
+                            [ob.obstacle_id for ob in [*obstacles, *tentative]])
                         report = obstacle_report(obstacles, stamp, "map", self.plane,  # set by the first fix
                                                  ownship_position=self.pose.pose.translation,
                                                  ownship_velocity=nav.velocity_enu, target_numbers=numbers, lost=lost,

@@ -14,25 +14,22 @@ The same sectors, as the nearest distance per sector, are what ArduPilot's proxi
 reads from MAVLink ``OBSTACLE_DISTANCE`` (#330, common.xml): 72 ``uint16`` distances in cm,
 ``increment``/``increment_f`` degrees per sector, ``angle_offset`` of the first sector in
 degrees clockwise from the bow, ``frame`` ``MAV_FRAME_BODY_FRD`` (12), ``max_distance + 1``
-meaning "no obstacle" and ``UINT16_MAX`` "unknown". :func:`encode_obstacle_distance` packs a
-MAVLink 2 frame itself (checked byte for byte against pymavlink in the tests when that optional
-extra is installed); :func:`obstacle_distance_pymavlink` uses pymavlink lazily.
+meaning "no obstacle" and ``UINT16_MAX`` "unknown". :func:`encode_obstacle_distance` builds
+the MAVLink 2 frame with pymavlink (the ``common`` dialect: its field order, CRC extra and
+MAVLink 2 payload truncation), the one encoder of the message.
 """
 
 from __future__ import annotations
 
 import math
-import struct
 
 import numpy as np
+from pymavlink.dialects.v20 import common as mavlink2
 
 __all__ = ["sector_scores", "SectorScorer", "detections_xy", "sector_distances", "encode_obstacle_distance",
-           "obstacle_distance_pymavlink", "OBSTACLE_DISTANCE_ID", "OBSTACLE_DISTANCE_CRC_EXTRA"]
+           "OBSTACLE_DISTANCE_ID"]
 
-OBSTACLE_DISTANCE_ID = 330
-OBSTACLE_DISTANCE_CRC_EXTRA = 23
-MAV_FRAME_BODY_FRD = 12
-MAV_DISTANCE_SENSOR_LASER = 0
+OBSTACLE_DISTANCE_ID = mavlink2.MAVLINK_MSG_ID_OBSTACLE_DISTANCE
 UINT16_MAX = 65535
 
 
@@ -133,57 +130,29 @@ def sector_distances(rel_xy, radii_m=None, n_sectors: int = 72, fov_deg: float =
     return out
 
 
-def _obstacle_distance_fields(distances_m, fov_deg, min_distance_m, max_distance_m):
+def encode_obstacle_distance(distances_m, time_usec: int, fov_deg: float = 360.0,
+                             min_distance_m: float = 0.5, max_distance_m: float = 60.0,
+                             seq: int = 0, system_id: int = 1, component_id: int = 196) -> bytes:
+    """A MAVLink 2 ``OBSTACLE_DISTANCE`` frame (bytes, built by pymavlink) of ``distances_m``
+    (<= 72 sectors, the first at ``-fov/2`` clockwise from the bow; ``inf`` = no obstacle):
+    distances in cm clipped to ``[0, max_distance]``, ``max_distance + 1`` where a sector holds
+    no obstacle, ``UINT16_MAX`` (unknown) for the unused sectors beyond ``len(distances_m)``;
+    ``increment_f`` the sector width (deg), ``increment`` its integer part rounded (ArduPilot
+    reads ``increment_f`` when it is set), ``angle_offset`` the centre of the first sector."""
     d = np.asarray(distances_m, float).reshape(-1)
-    if len(d) > 72:
-        raise ValueError(f"OBSTACLE_DISTANCE holds at most 72 sectors, got {len(d)}")
+    if not 0 < len(d) <= 72:
+        raise ValueError(f"OBSTACLE_DISTANCE holds 1 to 72 sectors, got {len(d)}")
+    if np.isnan(d).any():
+        raise ValueError("OBSTACLE_DISTANCE: distances_m holds NaN (use inf for a sector without obstacle)")
     max_cm = int(round(max_distance_m * 100))
     cm = np.where(np.isfinite(d), np.clip(np.round(d * 100), 0, max_cm), max_cm + 1).astype(int)
     cm = np.concatenate([cm, np.full(72 - len(d), UINT16_MAX, int)])
     increment_f = fov_deg / len(d)
-    angle_offset = -fov_deg / 2.0 + increment_f / 2.0  # centre of the first sector
-    return [int(v) for v in cm], increment_f, angle_offset, int(round(min_distance_m * 100)), max_cm
-
-
-def _x25(data: bytes, crc: int = 0xFFFF) -> int:
-    for byte in data:
-        tmp = byte ^ (crc & 0xFF)
-        tmp = (tmp ^ (tmp << 4)) & 0xFF
-        crc = ((crc >> 8) ^ (tmp << 8) ^ (tmp << 3) ^ (tmp >> 4)) & 0xFFFF
-    return crc
-
-
-def encode_obstacle_distance(distances_m, time_usec: int, fov_deg: float = 360.0,
-                             min_distance_m: float = 0.5, max_distance_m: float = 60.0,
-                             seq: int = 0, system_id: int = 1, component_id: int = 196) -> bytes:
-    """A MAVLink 2 ``OBSTACLE_DISTANCE`` frame (bytes) of ``distances_m`` (<= 72 sectors, the
-    first at ``-fov/2`` clockwise from the bow; ``inf`` = no obstacle). Field order on the wire
-    is that of MAVLink: base fields sorted by type size, then the extensions; trailing zero
-    bytes of the payload are truncated (MAVLink 2)."""
-    cm, increment_f, angle_offset, min_cm, max_cm = _obstacle_distance_fields(
-        distances_m, fov_deg, min_distance_m, max_distance_m)
-    increment = min(255, int(round(increment_f)))
-    payload = struct.pack("<Q72HHHBBffB", int(time_usec), *cm, min_cm, max_cm, MAV_DISTANCE_SENSOR_LASER,
-                          increment, increment_f, angle_offset, MAV_FRAME_BODY_FRD)
-    payload = payload.rstrip(b"\x00") or b"\x00"
-    header = struct.pack("<BBBBBBBHB", 0xFD, len(payload), 0, 0, seq & 0xFF, system_id, component_id,
-                         OBSTACLE_DISTANCE_ID & 0xFFFF, OBSTACLE_DISTANCE_ID >> 16)
-    crc = _x25(header[1:] + payload)
-    crc = _x25(bytes([OBSTACLE_DISTANCE_CRC_EXTRA]), crc)
-    return header + payload + struct.pack("<H", crc)
-
-
-def obstacle_distance_pymavlink(distances_m, time_usec: int, fov_deg: float = 360.0,
-                                min_distance_m: float = 0.5, max_distance_m: float = 60.0,
-                                seq: int = 0, system_id: int = 1, component_id: int = 196) -> bytes:
-    """The same frame built with pymavlink (optional extra ``pymavlink``; ImportError if absent)."""
-    from pymavlink.dialects.v20 import common as mavlink2
-
-    cm, increment_f, angle_offset, min_cm, max_cm = _obstacle_distance_fields(
-        distances_m, fov_deg, min_distance_m, max_distance_m)
+    angle_offset = -fov_deg / 2.0 + increment_f / 2.0
     mav = mavlink2.MAVLink(None, srcSystem=system_id, srcComponent=component_id)
-    mav.seq = seq
+    mav.seq = seq & 0xFF
     msg = mavlink2.MAVLink_obstacle_distance_message(
-        int(time_usec), MAV_DISTANCE_SENSOR_LASER, cm, min(255, int(round(increment_f))), min_cm, max_cm,
-        increment_f, angle_offset, MAV_FRAME_BODY_FRD)
+        int(time_usec), mavlink2.MAV_DISTANCE_SENSOR_LASER, [int(v) for v in cm],
+        min(255, int(round(increment_f))), int(round(min_distance_m * 100)), max_cm, increment_f,
+        angle_offset, mavlink2.MAV_FRAME_BODY_FRD)
     return bytes(msg.pack(mav))

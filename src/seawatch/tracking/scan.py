@@ -36,7 +36,8 @@ class Scan:
     ``z``: ``(k, m)`` in the sensor's measurement space (positions in the tracking frame in
     metres; bearings in radians counter-clockwise from the frame's x axis seen from
     ``origin``; ranges in metres). ``R``: ``(k, m, m)`` or None (sensor default).
-    ``origin``: sensor position ``(2,)`` in the tracking frame.
+    ``origin``: sensor position ``(2,)`` in the tracking frame. ``sizes`` ``(k, 3)``: each
+    detection's box extents (NaN: none); ``yaws`` ``(k,)``: its box yaw in the tracking frame.
     """
 
     stamp_ns: int
@@ -47,6 +48,7 @@ class Scan:
     labels: list[str] | None = None
     scores: FloatArray | None = None
     sizes: FloatArray | None = None
+    yaws: FloatArray | None = None
 
     def __post_init__(self) -> None:
         self.stamp_ns = int(self.stamp_ns)
@@ -58,9 +60,9 @@ class Scan:
     def __len__(self) -> int:
         return int(self.z.shape[0])
 
-    def attributes(self, index: int) -> tuple[str | None, float, FloatArray | None]:
-        """Label, score (1.0 when none) and size ``(3,)`` of detection ``index``, each None
-        when the scan has none for it."""
+    def attributes(self, index: int) -> tuple[str | None, float, FloatArray | None, float | None]:
+        """Label, score (1.0 when none), size ``(3,)`` and box yaw of detection ``index``,
+        each None when the scan has none for it."""
         label = None
         score = 1.0
         if self.labels is not None and index < len(self.labels):
@@ -69,7 +71,8 @@ class Scan:
         size = None
         if self.sizes is not None and index < len(self.sizes):
             size = self.sizes[index]
-        return label, score, size
+        yaw = float(self.yaws[index]) if self.yaws is not None and index < len(self.yaws) else None
+        return label, score, size, yaw
 
     @classmethod
     def from_detections(

@@ -21,8 +21,16 @@ Each fused obstacle holds at most one confirmed track per sensor. At every fusio
      :meth:`TrackFusion.smoothed` runs a Rauch-Tung-Striebel pass over the last
      ``smoother_interval_s`` of that filter.
 
-Label: the label with the best probability seen over time; size: the largest of the sources;
-velocity: from the source with the most certain velocity (smallest covariance trace).
+Label: the label with the best probability seen over time; oriented box (extents and yaw,
+:mod:`seawatch.tracking.state`): that of the source track with the largest footprint (length x
+width: a partial view only shortens a box), kept while no source has one; velocity: from the
+source with the most certain velocity (smallest covariance trace).
+
+Tentative obstacles (``tentative`` of :meth:`TrackFusion.update`, NMEA status ``Q``): the
+obstacles not reported yet (below ``min_sources`` or the evidence threshold) and the tentative
+tracks of initiating sensors that no obstacle's gate holds (an obstacle in acquisition). Each
+such track gets its obstacle id at once, so a target keeps its id -- and its NMEA target
+number -- from acquisition (``Q``) to tracking (``T``).
 
 Which obstacles are reported (``FusionConfig.confirmation``): ``"sources"`` -- once
 ``min_sources`` sensors have supported it; ``"evidence"`` -- fused-track confirmation by
@@ -116,6 +124,7 @@ class FusedObstacle:
     stamp_ns: int = 0
     label_best: dict[str, float] = field(default_factory=dict)
     size: FloatArray | None = None
+    yaw: float | None = None  # of the box's length axis, ENU, [-pi/2, pi/2)
     velocity_source: str | None = None
     # sensor -> (track id, last update ns) last fed to the smoother
     source_updates: dict[str, tuple[int, int]] = field(default_factory=dict)
@@ -149,6 +158,9 @@ class TrackFusion:
         self.motion = ConstantVelocity(process_noise_mps2)
         self.obstacles: list[FusedObstacle] = []
         self._ids = itertools.count(1)
+        # (sensor, tentative track id) -> the obstacle id it is reported with while acquired
+        self._reserved: dict[tuple[str, int], int] = {}
+        self.acquiring: list[FusedObstacle] = []
         self.frame_id = frame_id
         self._gate = chi2_gate_threshold(self.config.gate_probability, 2)
         p0 = self.config.prior_existence_probability
@@ -162,10 +174,15 @@ class TrackFusion:
         return sensor in self.position_sensors
 
     def update(
-        self, stamp_ns: int, sensor_tracks: Mapping[str, Sequence[SensorTrack]]
+        self,
+        stamp_ns: int,
+        sensor_tracks: Mapping[str, Sequence[SensorTrack]],
+        tentative: Mapping[str, Sequence[SensorTrack]] | None = None,
     ) -> list[FusedObstacle]:
-        """``sensor_tracks``: sensor -> its tracker's :class:`SensorTrack` list predicted to
-        ``stamp_ns`` (:meth:`Tracker.predicted`). Returns the reported fused obstacles."""
+        """``sensor_tracks``: sensor -> its tracker's confirmed :class:`SensorTrack` list
+        predicted to ``stamp_ns`` (:meth:`Tracker.predicted`); ``tentative``: the same of its
+        tentative tracks, for :meth:`tentative_obstacles` (None: none are acquired). Returns
+        the reported fused obstacles."""
         live: Live = {}
         for sensor, tracks in sensor_tracks.items():
             live[sensor] = {t.track_id: t for t in tracks if self._live(t, stamp_ns)}
@@ -189,17 +206,7 @@ class TrackFusion:
             candidates = [ob for ob in self.obstacles if sensor not in ob.sources]
             pairs = []
             if candidates:
-                tx = np.stack([live[sensor][i].x[:2] for i in free])
-                tP = np.stack([live[sensor][i].P[:2, :2] for i in free])
-                ox = np.stack([ob.x[:2] for ob in candidates])
-                oP = np.stack([ob.P[:2, :2] for ob in candidates])
-                d = tx[:, None] - ox[None]
-                inv, _ = small_inverse(tP[:, None] + oP[None])
-                m2 = np.einsum("...i,...ij,...j->...", d, inv, d)
-                feasible = m2 <= self._gate
-                if sensor in self.position_sensors:
-                    feasible &= np.linalg.norm(d, axis=-1) <= self.config.max_distance_m
-                pairs = gnn_assign(m2, feasible)
+                pairs = gnn_assign(*self._gate_matrix(sensor, [live[sensor][i] for i in free], candidates))
             for a, b in pairs:
                 ob = candidates[b]
                 ob.sources[sensor] = free[a]
@@ -210,7 +217,9 @@ class TrackFusion:
                 for a, tid in enumerate(free):
                     if a in taken:
                         continue
-                    ob = FusedObstacle(next(self._ids), {sensor: tid}, evidence=self._prior_llr)
+                    oid = self._reserved.pop((sensor, tid), None)
+                    ob = FusedObstacle(next(self._ids) if oid is None else oid, {sensor: tid},
+                                       evidence=self._prior_llr)
                     bound.add((sensor, tid))
                     self._fuse(ob, stamp_ns, live)
                     self.obstacles.append(ob)
@@ -219,7 +228,46 @@ class TrackFusion:
         if self.config.confirmation == "evidence":  # the evidence serves only that rule
             for ob in self.obstacles:
                 self._accumulate(ob, live)
+        self._acquire(stamp_ns, tentative or {})
         return self.reported()
+
+    def _acquire(self, stamp_ns: int, tentative: Mapping[str, Sequence[SensorTrack]]) -> None:
+        """The obstacles in acquisition: one per tentative track of an initiating sensor that
+        would not bind to an obstacle (the binding gate of step 2), under the id it keeps."""
+        reserved: dict[tuple[str, int], int] = {}
+        self.acquiring = []
+        for sensor in sorted(tentative):
+            # a silent sensor's tentative tracks miss nothing and would be acquired for ever
+            tracks = [t for t in tentative[sensor] if self._live(t, stamp_ns)]
+            if not tracks or not self._initiating(sensor):
+                continue
+            candidates = [ob for ob in self.obstacles if sensor not in ob.sources]
+            gated: list[bool] = [False] * len(tracks)
+            if candidates:
+                gated = np.asarray(self._gate_matrix(sensor, tracks, candidates)[1].any(axis=1)).tolist()
+            for t, near in zip(tracks, gated, strict=True):
+                if near:
+                    continue
+                key = (sensor, t.track_id)
+                oid = self._reserved.get(key)
+                reserved[key] = next(self._ids) if oid is None else oid
+                self.acquiring.append(FusedObstacle(
+                    reserved[key], {sensor: t.track_id}, x=t.x, P=t.P, stamp_ns=stamp_ns,
+                    label_best=dict(t.labels), size=t.size, yaw=t.yaw, sensors_ever={sensor}))
+        self._reserved = reserved
+
+    def _gate_matrix(self, sensor: str, tracks: Sequence[SensorTrack],
+                     candidates: Sequence[FusedObstacle]) -> tuple[FloatArray, NDArray[np.bool_]]:
+        """Squared Mahalanobis distances (tracks x candidates) and which pairs pass the chi-square
+        gate (and, for a position sensor, ``max_distance_m``): the binding gate of step 2."""
+        d = np.stack([t.x[:2] for t in tracks])[:, None] - np.stack([ob.x[:2] for ob in candidates])[None]
+        inv, _ = small_inverse(np.stack([t.P[:2, :2] for t in tracks])[:, None]
+                               + np.stack([ob.P[:2, :2] for ob in candidates])[None])
+        m2 = np.einsum("...i,...ij,...j->...", d, inv, d)
+        feasible = m2 <= self._gate
+        if sensor in self.position_sensors:
+            feasible &= np.linalg.norm(d, axis=-1) <= self.config.max_distance_m
+        return m2, feasible
 
     def _live(self, t: SensorTrack, stamp_ns: int) -> bool:
         """Whether a sensor track may support an obstacle now (see ``max_track_misses``)."""
@@ -355,8 +403,9 @@ class TrackFusion:
             ob.sensors_ever.add(s)
             for label, p in t.labels.items():
                 ob.label_best[label] = max(ob.label_best.get(label, 0.0), p)
-            if t.size is not None:
-                ob.size = t.size if ob.size is None else np.maximum(ob.size, t.size)
+        boxes = [(t.size, t.yaw) for _, t in all_items if t.size is not None]
+        if boxes:
+            ob.size, ob.yaw = max(boxes, key=lambda box: float(box[0][0] * box[0][1]))
 
     def smoothed(self, obstacle_id: int) -> list[tuple[int, FloatArray, FloatArray]]:
         """Fixed-interval (RTS) smoothed ``[(stamp_ns, x, P)]`` over the last interval."""
@@ -369,30 +418,45 @@ class TrackFusion:
 
     def to_obstacles(self, stamp_ns: int | None = None) -> list[Obstacle]:
         """The reported obstacles as :class:`seawatch.types.Obstacle` (Table I fields)."""
-        out = []
-        for ob in self.reported():
-            label, prob = ob.label
-            pos_cov = np.eye(3) * 1e-6
-            pos_cov[:2, :2] = ob.P[:2, :2]
-            vel_cov = np.eye(3) * 1e-6
-            vel_cov[:2, :2] = ob.P[2:, 2:]
-            size = ob.size if ob.size is not None else np.zeros(3)
-            out.append(
-                Obstacle(
-                    stamp_ns=int(stamp_ns if stamp_ns is not None else ob.stamp_ns),
-                    sensor="fused",
-                    frame_id=self.frame_id,
-                    obstacle_id=ob.obstacle_id,
-                    label=label,
-                    label_probability=float(np.clip(prob, 0, 1)),
-                    position=np.array([ob.x[0], ob.x[1], 0.0]),
-                    position_covariance=0.5 * (pos_cov + pos_cov.T),
-                    velocity=np.array([ob.x[2], ob.x[3], 0.0]),
-                    velocity_covariance=0.5 * (vel_cov + vel_cov.T),
-                    size=size,
-                    orientation=float(np.arctan2(ob.x[3], ob.x[2])),
-                    area_m2=float(size[0] * size[1]),
-                    source_tracks=dict(ob.sources),
-                )
-            )
-        return out
+        return [self._obstacle(ob, stamp_ns) for ob in self.reported()]
+
+    def tentative_obstacles(self, stamp_ns: int | None = None) -> list[Obstacle]:
+        """The obstacles not reported yet and those in acquisition (see the module docstring),
+        as :class:`seawatch.types.Obstacle`."""
+        reported = {id(ob) for ob in self.reported()}
+        pending = [ob for ob in self.obstacles if id(ob) not in reported]
+        return [self._obstacle(ob, stamp_ns) for ob in [*pending, *self.acquiring]]
+
+    def _obstacle(self, ob: FusedObstacle, stamp_ns: int | None) -> Obstacle:
+        """``ob`` as an :class:`Obstacle`. Without a box its size is zeros (unknown: the
+        report writes null) and its orientation the direction of its velocity; with one, its
+        box's extents, yaw and footprint corners."""
+        label, prob = ob.label
+        pos_cov = np.eye(3) * 1e-6
+        pos_cov[:2, :2] = ob.P[:2, :2]
+        vel_cov = np.eye(3) * 1e-6
+        vel_cov[:2, :2] = ob.P[2:, 2:]
+        size = ob.size if ob.size is not None else np.zeros(3)
+        yaw = float(np.arctan2(ob.x[3], ob.x[2])) if ob.yaw is None else ob.yaw
+        hull = None
+        if ob.yaw is not None and size[0] > 0 and size[1] > 0:
+            axes = np.array([[np.cos(yaw), np.sin(yaw)], [-np.sin(yaw), np.cos(yaw)]])
+            corners = np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]]) * (0.5 * size[:2])
+            hull = ob.x[:2] + corners @ axes
+        return Obstacle(
+            stamp_ns=int(stamp_ns if stamp_ns is not None else ob.stamp_ns),
+            sensor="fused",
+            frame_id=self.frame_id,
+            obstacle_id=ob.obstacle_id,
+            label=label,
+            label_probability=float(np.clip(prob, 0, 1)),
+            position=np.array([ob.x[0], ob.x[1], 0.0]),
+            position_covariance=0.5 * (pos_cov + pos_cov.T),
+            velocity=np.array([ob.x[2], ob.x[3], 0.0]),
+            velocity_covariance=0.5 * (vel_cov + vel_cov.T),
+            size=size,
+            orientation=yaw,
+            hull_2d=hull,
+            area_m2=float(size[0] * size[1]),
+            source_tracks=dict(ob.sources),
+        )

@@ -48,7 +48,8 @@ class JsonlSink(_LineFile):
 
 
 class NmeaSink(_LineFile):
-    """``nmea.txt``: the TTM and TLL sentences of each report, CRLF-terminated."""
+    """``nmea.txt``: the sentences of each report (:func:`seawatch.io.report.report_nmea`: own
+    ship RMC/HDT, TTM/TLL with status T, Q or L), CRLF-terminated."""
 
     name = "nmea.txt"
     filename = "nmea.txt"
@@ -59,12 +60,12 @@ class NmeaSink(_LineFile):
         self.previous: dict[int, dict] = {}  # the last report's obstacles, for the TTM of a lost one
 
     def on_tick(self, event: TickEvent) -> None:
-        from seawatch.io.report import report_nmea
+        from seawatch.io.report import report_entries, report_nmea
 
         if event.report is not None:
             for sentence in report_nmea(event.report, self.previous):
                 self.handle.write(sentence + "\r\n")
-            self.previous = {ob["id"]: ob for ob in event.report["obstacles"]}
+            self.previous = report_entries(event.report)
 
 
 class SummarySink(Sink):

@@ -88,3 +88,14 @@ def test_pose_velocity_is_the_difference_of_poses_and_bad_poses_are_refused():
     zero_q = NS(header=_header(3 * 10**9), pose=NS(position=NS(x=0.0, y=0.0, z=0.0), orientation=NS(x=0, y=0, z=0, w=0)))
     with pytest.raises(ValueError, match="not a rotation"):
         nav.from_pose(zero_q, "gnss")
+
+
+def test_a_pointfield_count_past_the_point_step_is_refused_not_expanded():
+    from seawatch.io.rosmsgs import pointcloud_arrays_from_ros
+
+    fields = [NS(name=n, offset=4 * i, datatype=7, count=1) for i, n in enumerate("xyz")]
+    fields.append(NS(name="rgb", offset=12, datatype=7, count=2**31))
+    msg = NS(fields=fields, is_bigendian=False, point_step=16, width=1, height=1, row_step=16,
+             data=np.zeros(16, np.uint8))
+    with pytest.raises(ValueError, match="runs past point_step"):
+        pointcloud_arrays_from_ros(msg)

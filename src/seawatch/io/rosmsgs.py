@@ -445,6 +445,9 @@ def pointcloud_arrays_from_ros(msg) -> tuple[np.ndarray, dict[str, np.ndarray]]:
             continue
         base = _POINTFIELD_DTYPES[f.datatype].newbyteorder(order)
         count = max(int(f.count), 1)
+        if int(f.offset) + count * base.itemsize > int(msg.point_step):  # a damaged field, not 2**32 names
+            raise ValueError(f"PointCloud2 field {f.name!r}: offset {f.offset} + count {f.count} x "
+                             f"{base.itemsize} bytes runs past point_step {msg.point_step}")
         if count == 1:
             names.append(f.name)
             formats.append(base)

@@ -7,23 +7,36 @@ types ``ImuSample`` and ``AisSentence``, and ground truth as :class:`Truth` / :c
 in log-time order. Message mappings are in :mod:`seawatch.io.rosmsgs`.
 
 Modules: :mod:`.reader` (:class:`BagReader`: conversion, embedded scenario and config,
-statistics), :mod:`.sources` (the events of a bag of any format), :mod:`.mcap_records` (the
-truncation-tolerant MCAP record parser, and why it is hand-written), :mod:`.routing` (topic ->
-conversion and sensor), :mod:`.layout` (:class:`BagLayout`, the topic names), :mod:`.messages`
-(:class:`Truth`, :class:`TruthMask`, :class:`UndecodedFrame`), :mod:`.errors`. The IMU attitude
+statistics), :mod:`.sources` (the events of a bag of any format, and the direct reading of
+ROS 1 and sqlite3 bags that ``rosbags`` cannot open), :mod:`.mcap_records` (the walk over an
+MCAP file's records with the ``mcap`` library, and what it keeps of its own and why),
+:mod:`.routing` (topic -> conversion and sensor), :mod:`.layout` (:class:`BagLayout`, the
+topic names), :mod:`.messages` (:class:`Truth`, :class:`TruthMask`, :class:`UndecodedFrame`),
+:mod:`.errors` (:class:`BagError`, :class:`BagWarning`, :class:`Damage`). The IMU attitude
 merged into each GNSS fix is :class:`seawatch.geometry.attitude.AttitudeMerge`.
 
-Reading MCAP. MCAP files are parsed record by record (:mod:`.mcap_records`), not through the
-``mcap`` library's readers, so that a file *cut off mid-write* (no summary, no footer, a partial
-last record) is read up to the cut: every record is length-checked before it is parsed, the
-partial last chunk is decompressed as far as it goes, and the reader then sets
-``stats["truncated"] = True`` and warns instead of raising. Types are deserialised with a
-`rosbags` typestore built from the schemas embedded in the file (``ros2msg`` or ``ros2idl``),
-so any ROS 2 MCAP file reads, not only ours. Messages are yielded in log-time order: each
-chunk is sorted, and messages are held until a later chunk starts after them (chunks written by
-a recorder start in time order; a message that arrives after a later one was yielded is still
-yielded, and counted in ``stats["out_of_order"]``). rosbag2 sqlite3 directories and ROS 1 bags
-are read through ``rosbags.highlevel.AnyReader`` (which sorts by time itself).
+Reading MCAP. Records are decoded by the ``mcap`` library (``mcap.stream_reader``,
+``mcap.records``; chunk decompression and CRC by its ``breakup_chunk``; the summary by
+``make_reader``), on a loop of our own over the records (:mod:`.mcap_records`) so that a file
+*cut off mid-write* (no summary, no footer, a partial last record) is read up to the cut (the
+complete messages of the cut chunk included) and a chunk with a bad CRC or bad compression is
+skipped, named by its offset and counted, and reading goes on with the next chunk. Types are
+deserialised with a `rosbags` typestore built from the schemas embedded in the file
+(``ros2msg`` or ``ros2idl``), so any ROS 2 MCAP file reads, not only ours; a schema in another
+encoding (protobuf, ...) is reported once, in ``stats["unsupported_encodings"]``. Messages are
+yielded in log-time order: each chunk is sorted, and messages are held until a later chunk
+starts after them (chunks written by a recorder start in time order; a message that arrives
+after a later one was yielded is still yielded, and counted in ``stats["out_of_order"]``).
+
+ROS 1 and sqlite3. rosbag2 sqlite3 directories and ROS 1 bags are read through
+``rosbags.highlevel.AnyReader`` (which sorts by time itself) when it can open them. A ROS 1
+bag cut before its index (which the recorder writes last) is read record by record with
+``rosbags``' record parsing, up to the cut; a bag on which ``rosbags`` stops part-way (a
+damaged chunk) is read on from its records, without yielding a message twice, and the damaged
+chunk's loss is counted from the index. A sqlite3 database that ``rosbags`` cannot open (cut:
+"database disk image is malformed"; no ``metadata.yaml``; a bare ``.db3``) or that ends inside
+a page is opened read-only and its rows are read in id order up to the damage; what the cut
+lost is counted from ``metadata.yaml``'s message count when there is one.
 
 Topics -> sensors. A :class:`BagLayout` built from the platform config (the ``config``
 argument, else the one a seawatch bag embeds) says which topic belongs to which sensor and in
@@ -66,14 +79,20 @@ readable image header is counted ``corrupt`` and skipped as in a full read; dama
 the compressed data shows only when the frame is decoded.
 
 Statistics (``reader.stats``, reset at each iteration): ``counts`` (messages read per topic),
-``yielded`` (messages yielded per topic), ``corrupt`` (undecodable images, point clouds or
-messages, skipped), ``dropped_points`` (non-finite points removed), ``truncated`` (the file
-ended without its footer or with a partial record), ``unknown_topics`` (topics with a message
-type that has no conversion), ``out_of_order``. Every skipped message also raises a
-:class:`BagWarning`.
+``yielded`` (messages yielded per topic), ``corrupt`` (messages lost to damage and skipped:
+undecodable images, point clouds or messages, every message of a skipped chunk whose count the
+file gives, messages whose channel no readable record defines), ``dropped_points`` (non-finite
+points removed), ``truncated`` (the file ended without its footer or index, or inside a
+record or page), ``corrupt_chunks`` (chunks skipped), ``corrupt_chunks_uncounted`` (of these,
+those whose message count is unknown because the index that would give it is lost: their
+messages are not in ``corrupt``), ``damage`` (one :class:`Damage` dict per damaged place:
+``file``, byte ``offset``, ``kind`` ``cut`` / ``chunk`` / ``record``, ``what``,
+``lost_messages`` or ``None`` where unknown), ``unknown_topics`` (topics with a message type
+that has no conversion), ``unsupported_encodings``, ``out_of_order``. Every skipped message
+and every damaged place also raises a :class:`BagWarning` naming the file (and the offset).
 """
 
-from seawatch.io.bag.errors import BagError, BagWarning
+from seawatch.io.bag.errors import BagError, BagWarning, Damage
 from seawatch.io.bag.layout import (
     METADATA_NAME,
     SCENARIO_TOPIC,
@@ -105,6 +124,7 @@ __all__ = [
     "BagError",
     "BagWarning",
     "BagLayout",
+    "Damage",
     "Truth",
     "TruthMask",
     "BagReader",

@@ -1,268 +1,257 @@
-"""A truncation-tolerant MCAP reader: the events of one file, record by record, in log-time order.
+"""Walk the records of one MCAP file with the ``mcap`` library, up to a cut and past a bad chunk.
 
-Why hand-written and not ``mcap.stream_reader.StreamReader`` (the ``mcap`` package writes our
-bags): a file *cut off mid-write* (a recorder killed, a copy interrupted: no summary, no footer,
-a partial last record) must read up to the cut. Here every record is length-checked before it
-is parsed, the partial last chunk is decompressed as far as it goes and its complete messages
-are kept, and the cut is reported (``truncated``) instead of raised; the library's stream
-reader raises ``EndOfFile`` at the partial record and loses the cut chunk (on the 30 s harbour
-bag cut in the middle: 5218 messages here, 5173 and an exception there). Speed is not the
-reason: both read the 54 MB bench bag's 10421 messages in 0.14-0.22 s (measured, no
-deserialisation), so neither is the bottleneck.
+Input: an MCAP file, possibly cut off mid-write (a recorder killed, a copy interrupted: no
+summary, no footer, a partial last record) or with a damaged chunk. Output (:meth:`McapFile.events`,
+in file order): ``("meta", name, dict)`` for metadata records and ``("batch", messages)`` with
+the ``(channel, schema, log_time, data)`` of one chunk (or one unchunked message record); the
+damage found, as :class:`~seawatch.io.bag.errors.Damage` through a callback. Log-time ordering
+is the caller's (:mod:`.sources`).
 
-Only the records the reader needs are parsed (header, schema, channel, message, chunk,
-metadata; indexes and the summary are skipped). Messages are yielded in log-time order: each
-chunk is sorted, and messages are held until a later chunk starts after them (chunks written by
-a recorder start in time order; a message that arrives after a later one was yielded is still
-yielded, and counted in ``out_of_order``).
+The library decodes everything: every record through ``mcap.stream_reader.StreamReader``
+(``mcap.records``), every complete chunk (decompression with zstd / lz4 and the CRC check) with
+its ``breakup_chunk``, the summary with its seeking reader (``make_reader``). Kept here, because
+the library cannot do it (mcap 1.6):
+
+- *Going on after a bad record.* ``StreamReader.records`` is one generator over the file, and
+  the first record that fails to decode (a chunk with a bad CRC or bad compression, a cut) ends
+  it: everything after is lost. So this module frames the records itself (the 9-byte head,
+  opcode and length, read with the library's ``ReadDataStream``), checks each record's length
+  against the file before reading it, hands each complete record to ``StreamReader`` to
+  decode, and when one fails it names it, counts it and goes on with the next.
+- *A cut.* A record that runs past the end of the file is the cut: the library's readers raise
+  ``EndOfFile`` there and lose the whole last chunk. Here the cut chunk's fields are decoded by
+  the library (``Chunk.read`` on the bytes there are), its data is decompressed as far as it
+  goes with zstandard's / lz4's streaming decompressors (the library decompresses whole chunks
+  only), and its inner records are decoded by ``StreamReader`` up to the first incomplete one.
+  In a file whose footer and summary are intact, a record running past the end is a damaged
+  length instead: reading resyncs at the next record start the summary's chunk indexes give.
+- *What a skipped chunk cost.* Its message count is the number of entries of the
+  ``MessageIndex`` records written right after it (the summary's ``ChunkIndex`` points at
+  these same records); where the writer wrote none, or the file is cut before them, the count
+  is unknown and said to be (``Damage.lost_messages is None``), never taken as 1.
 """
 
 from __future__ import annotations
 
-import heapq
 import io
-import struct
-import zlib
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
 from pathlib import Path
+from typing import IO, Any
 
-from seawatch.io.bag.errors import BagError
+from mcap.data_stream import ReadDataStream
+from mcap.opcode import Opcode
+from mcap.reader import make_reader
+from mcap.records import Channel, Chunk, Footer, McapRecord, Message, MessageIndex, Metadata, Schema
+from mcap.stream_reader import StreamReader, breakup_chunk
+from mcap.summary import Summary
+from mcap.writer import MCAP0_MAGIC
 
-__all__ = ["Channel", "McapFile", "Schema"]
+from seawatch.io.bag.errors import BagError, Damage
 
-_MCAP_MAGIC = b"\x89MCAP0\r\n"
-_OP_HEADER, _OP_FOOTER, _OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK = 0x01, 0x02, 0x03, 0x04, 0x05, 0x06
-_OP_METADATA, _OP_DATA_END = 0x0C, 0x0F
+__all__ = ["McapFile"]
 
-
-class _Truncated(Exception):
-    """A record cut off by the end of the data: ``opcode`` (``None`` if the cut is in the record
-    head) and the part of its body that is there."""
-
-    def __init__(self, opcode: int | None = None, partial: bytes = b""):
-        super().__init__(opcode)
-        self.opcode = opcode
-        self.partial = partial
-
-
-def _records(stream, total: int | None = None) -> Iterator[tuple[int, bytes]]:
-    """``(opcode, body)`` of each complete record; raises ``_Truncated`` at a partial one."""
-    while True:
-        head = stream.read(9)
-        if not head:
-            return
-        if len(head) < 9:
-            raise _Truncated()
-        opcode, length = struct.unpack("<BQ", head)
-        # a length beyond the file's size is a record cut off (or garbage): read only what is there
-        body = stream.read(length if total is None else min(length, total))
-        if len(body) < length:
-            raise _Truncated(opcode, body)
-        yield opcode, body
-
-
-def _read_str(buf: bytes, pos: int) -> tuple[str, int]:
-    (n,) = struct.unpack_from("<I", buf, pos)
-    pos += 4
-    if pos + n > len(buf):
-        raise struct.error("string runs past the record")
-    return buf[pos: pos + n].decode("utf-8"), pos + n
-
-
-def _read_map(buf: bytes, pos: int) -> tuple[dict[str, str], int]:
-    (n,) = struct.unpack_from("<I", buf, pos)
-    pos += 4
-    end = pos + n
-    out: dict[str, str] = {}
-    while pos < end:
-        key, pos = _read_str(buf, pos)
-        value, pos = _read_str(buf, pos)
-        out[key] = value
-    return out, end
-
-
-@dataclass
-class Schema:
-    id: int
-    name: str
-    encoding: str
-    data: str
-
-
-@dataclass
-class Channel:
-    id: int
-    schema_id: int
-    topic: str
-    message_encoding: str
-
-
-def _decompress(compression: str, data: bytes, size: int, partial: bool) -> bytes:
-    if compression == "":
-        return data
-    if compression == "zstd":
-        import zstandard
-
-        if partial:
-            return zstandard.ZstdDecompressor().decompressobj().decompress(data)
-        return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
-    if compression == "lz4":
-        import lz4.frame
-
-        if partial:
-            return lz4.frame.LZ4FrameDecompressor().decompress(data)
-        return lz4.frame.decompress(data)
-    raise BagError(f"unsupported MCAP chunk compression {compression!r}")
+#: opcode (uint8) and record length (uint64): the framing of every MCAP record
+_RECORD_HEAD = 9
 
 
 class McapFile:
-    """Events of one MCAP file in log-time order: ``("meta", name, dict)`` and
-    ``("msg", channel, schema, log_time, data)``."""
+    """The records of the MCAP file ``path`` (see the module docstring). ``damaged`` gets each
+    :class:`Damage` found, ``warn`` the text of other warnings; ``orphans`` counts the messages
+    skipped because no readable channel record defines their channel."""
 
-    def __init__(self, path: Path, warn: Callable[[str], None]):
+    def __init__(self, path: Path, damaged: Callable[[Damage], None], warn: Callable[[str], None]):
         self.path = path
-        self.warn = warn
+        self._damaged = damaged
+        self._warn = warn
         self.schemas: dict[int, Schema] = {}
         self.channels: dict[int, Channel] = {}
-        self.truncated = False
-        self.out_of_order = 0
-        self.corrupt = 0
-        self.profile = ""
+        self.orphans = 0
+        self._orphan_channels: set[int] = set()
+        # a skipped chunk whose MessageIndex records may follow: [offset, why, messages, indexed]
+        self._skipped: list[Any] | None = None
 
     def events(self) -> Iterator[tuple]:
-        heap: list[tuple[int, int, int, bytes]] = []
-        released = -(2**63)
-        seq = 0
-
-        def release(upto: int | None):
-            nonlocal released
-            while heap and (upto is None or heap[0][0] <= upto):
-                log_time, _, channel_id, data = heapq.heappop(heap)
-                channel = self.channels.get(channel_id)
-                if channel is None:
-                    self.corrupt += 1
-                    self.warn(f"{self.path.name}: message on unknown channel {channel_id} skipped")
-                    continue
-                if log_time < released:
-                    self.out_of_order += 1
-                released = max(released, log_time)
-                yield "msg", channel, self.schemas.get(channel.schema_id), log_time, data
-
-        def push(messages: list[tuple[int, int, bytes]]):
-            nonlocal seq
-            for channel_id, log_time, data in messages:
-                heapq.heappush(heap, (log_time, seq, channel_id, data))
-                seq += 1
-
         size = self.path.stat().st_size
-        with self.path.open("rb") as stream:
-            magic = stream.read(8)
-            if magic != _MCAP_MAGIC:
-                if _MCAP_MAGIC.startswith(magic):
-                    self._truncate("the file ends inside the MCAP magic")
-                    return
-                raise BagError(f"{self.path}: not an MCAP file (bad magic)")
-            footer = False
-            try:
-                for opcode, body in _records(stream, size):
-                    if opcode == _OP_FOOTER:
-                        footer = True
-                        break
-                    if opcode == _OP_DATA_END:
-                        continue
-                    messages, meta = self._record(opcode, body, partial=False)
-                    if meta is not None:
-                        yield "meta", meta[0], meta[1]
-                    if messages:
-                        yield from release(min(m[1] for m in messages))
-                        push(messages)
-            except _Truncated as cut:
-                messages = self._partial_chunk(cut)
-                if messages:
-                    yield from release(min(m[1] for m in messages))
-                    push(messages)
-                self._truncate("it ends inside a record")
-                yield from release(None)
+        with self.path.open("rb") as f:
+            if not self._magic(f.read(len(MCAP0_MAGIC))):
                 return
-            yield from release(None)
-            if not footer:
-                self._truncate("it has no footer")
-            elif stream.read(8) != _MCAP_MAGIC:
-                self._truncate("it ends before the closing magic")
+            starts = self._summary_starts(f, size)
+            pos = len(MCAP0_MAGIC)
+            while True:  # our own framing, the library's decoding: why in the module docstring
+                f.seek(pos)
+                head = f.read(_RECORD_HEAD)
+                if len(head) < _RECORD_HEAD:
+                    self._cut(pos, f"the record here is cut at byte {size}" if head else "it has no footer")
+                    return
+                stream = ReadDataStream(io.BytesIO(head))
+                opcode, length = stream.read1(), stream.read8()
+                body = f.read(min(length, size - pos - _RECORD_HEAD))
+                if len(body) < length:
+                    later = [s for s in starts if s > pos]
+                    if not later:
+                        if opcode == Opcode.CHUNK:
+                            yield "batch", self._messages(self._partial_chunk(body))
+                        self._cut(pos, f"it ends inside a record: the {_name(opcode)} record here is cut "
+                                       f"at byte {size}")
+                        return
+                    # footer and summary intact, so not a cut: a damaged record length
+                    self._skip(pos, opcode, f"its length {length} runs past the end of the file; "
+                                            f"reading resumes at offset {later[0]}")
+                    pos = later[0]
+                    continue
+                try:
+                    record = _decode(opcode, head + body)
+                except Exception as exc:  # noqa: BLE001 - the library and zstd/lz4 raise many types
+                    self._skip(pos, opcode, f"does not decode ({type(exc).__name__}: {exc})")
+                    record = None
+                if not isinstance(record, MessageIndex):
+                    self._close_skipped()
+                if isinstance(record, Footer):
+                    if f.read(len(MCAP0_MAGIC)) != MCAP0_MAGIC:
+                        self._cut(size, "it ends before the closing magic")
+                    return
+                yield from self._record(pos, record)
+                pos += _RECORD_HEAD + length
 
-    def _truncate(self, why: str) -> None:
-        self.truncated = True
-        self.warn(f"{self.path}: truncated MCAP file ({why}); read up to the cut")
+    def _record(self, pos: int, record: McapRecord | None) -> Iterator[tuple]:
+        if isinstance(record, Schema):
+            self.schemas[record.id] = record
+        elif isinstance(record, Channel):
+            self.channels[record.id] = record
+        elif isinstance(record, Message):
+            yield "batch", self._messages([record])
+        elif isinstance(record, Chunk):
+            if record.compression not in ("", "zstd", "lz4"):  # the library would take it as raw
+                self._skip(pos, Opcode.CHUNK, f"compression {record.compression!r} is not one MCAP defines")
+                return
+            try:
+                inner = breakup_chunk(record, validate_crc=True)
+            except Exception as exc:  # noqa: BLE001 - the library and zstd/lz4 raise many types
+                self._skip(pos, Opcode.CHUNK, f"does not decode ({type(exc).__name__}: {exc})")
+                return
+            yield "batch", self._messages(inner)
+        elif isinstance(record, MessageIndex):
+            if self._skipped is not None:
+                self._skipped[2] += len(record.records)
+                self._skipped[3] = True
+        elif isinstance(record, Metadata):
+            yield "meta", record.name, dict(record.metadata)
 
-    def _partial_chunk(self, cut: _Truncated) -> list[tuple[int, int, bytes]]:
-        """Recover the complete messages at the start of a chunk cut off mid-write."""
-        if cut.opcode != _OP_CHUNK or len(cut.partial) < 40:
+    def _messages(self, records: list[McapRecord]) -> list[tuple[Channel, Schema | None, int, bytes]]:
+        """The messages of a chunk's records, registering its schemas and channels in order."""
+        out = []
+        for record in records:
+            if isinstance(record, Schema):
+                self.schemas[record.id] = record
+            elif isinstance(record, Channel):
+                self.channels[record.id] = record
+            elif isinstance(record, Message):
+                channel = self.channels.get(record.channel_id)
+                if channel is None:
+                    self.orphans += 1
+                    if record.channel_id not in self._orphan_channels:
+                        self._orphan_channels.add(record.channel_id)
+                        self._warn(f"{self.path}: messages on channel {record.channel_id}, which no readable "
+                                   f"channel record defines, skipped (counted in 'corrupt')")
+                    continue
+                out.append((channel, self.schemas.get(channel.schema_id), record.log_time, record.data))
+        return out
+
+    # -- a cut -------------------------------------------------------------------------------
+    def _magic(self, magic: bytes) -> bool:
+        if magic == MCAP0_MAGIC:
+            return True
+        if MCAP0_MAGIC.startswith(magic):
+            self._cut(len(magic), "it ends inside the MCAP magic")
+            return False
+        raise BagError(f"{self.path}: not an MCAP file (bad magic)")
+
+    def _summary_starts(self, f: IO[bytes], size: int) -> list[int]:
+        """Offsets of the records the summary indexes (chunks and their message indexes), where a
+        walk that met a damaged record length resumes; empty without a readable summary."""
+        f.seek(max(size - len(MCAP0_MAGIC), 0))
+        if f.read(len(MCAP0_MAGIC)) != MCAP0_MAGIC:
             return []
+        f.seek(0)
         try:
-            messages, _ = self._record(_OP_CHUNK, cut.partial, partial=True)
-        except Exception:  # noqa: BLE001 - a partial chunk may fail anywhere; what was read stays
+            summary: Summary | None = make_reader(f).get_summary()
+        except Exception:  # noqa: BLE001 - a damaged summary: read on without it
+            summary = None
+        if summary is None:
             return []
-        return messages
+        # a channel defined only in a damaged chunk is still known from the summary
+        self.schemas.update(summary.schemas)
+        self.channels.update(summary.channels)
+        starts = {c.chunk_start_offset for c in summary.chunk_indexes}
+        starts.update(o for c in summary.chunk_indexes for o in c.message_index_offsets.values())
+        return sorted(starts)
 
-    def _record(self, opcode: int, body: bytes, partial: bool):
-        """Parse one record; returns (messages [(channel, log_time, data)], metadata or None)."""
-        try:
-            if opcode == _OP_HEADER:
-                self.profile, _ = _read_str(body, 0)
-            elif opcode == _OP_SCHEMA:
-                (sid,) = struct.unpack_from("<H", body, 0)
-                name, pos = _read_str(body, 2)
-                encoding, pos = _read_str(body, pos)
-                (n,) = struct.unpack_from("<I", body, pos)
-                data = body[pos + 4: pos + 4 + n]
-                self.schemas[sid] = Schema(sid, name, encoding, data.decode("utf-8"))
-            elif opcode == _OP_CHANNEL:
-                cid, sid = struct.unpack_from("<HH", body, 0)
-                topic, pos = _read_str(body, 4)
-                encoding, pos = _read_str(body, pos)
-                self.channels[cid] = Channel(cid, sid, topic, encoding)
-            elif opcode == _OP_MESSAGE:
-                cid, _seq, log_time, _pub = struct.unpack_from("<HIQQ", body, 0)
-                return [(cid, log_time, body[22:])], None
-            elif opcode == _OP_METADATA:
-                name, pos = _read_str(body, 0)
-                meta, _ = _read_map(body, pos)
-                return [], (name, meta)
-            elif opcode == _OP_CHUNK:
-                return self._chunk(body, partial), None
-        except (struct.error, UnicodeDecodeError, ValueError) as exc:
-            if partial:
-                raise
-            self.corrupt += 1
-            self.warn(f"{self.path.name}: corrupt MCAP record (opcode {opcode:#x}) skipped: {exc}")
-        return [], None
+    def _cut(self, offset: int, why: str) -> None:
+        self._close_skipped()
+        self._damaged(Damage(str(self.path), offset, "cut", f"truncated MCAP file ({why}); read up to the cut",
+                             None))
 
-    def _chunk(self, body: bytes, partial: bool) -> list[tuple[int, int, bytes]]:
-        _start, _end, size, crc = struct.unpack_from("<QQQI", body, 0)
-        compression, pos = _read_str(body, 28)
-        (n,) = struct.unpack_from("<Q", body, pos)
-        data = body[pos + 8: pos + 8 + n]
-        if not partial and len(data) != n:
-            raise ValueError("chunk data shorter than declared")
+    def _partial_chunk(self, body: bytes) -> list[McapRecord]:
+        """The complete records at the start of a chunk cut off mid-write."""
         try:
-            raw = _decompress(compression, data, size, partial)
-        except BagError:
-            raise
-        except Exception as exc:  # noqa: BLE001 - zstd/lz4 raise their own error types
-            raise ValueError(f"chunk does not decompress: {exc}") from None
-        if not partial:
-            if len(raw) != size:
-                raise ValueError(f"chunk holds {len(raw)} bytes, {size} declared")
-            if crc and zlib.crc32(raw) != crc:
-                raise ValueError("chunk CRC mismatch")
-        messages = []
-        inner = io.BytesIO(raw)
+            chunk = Chunk.read(ReadDataStream(io.BytesIO(body)))
+            raw = _decompress_prefix(chunk)
+        except Exception:  # noqa: BLE001 - cut inside the chunk's fields or its first block
+            return []
+        records: list[McapRecord] = []
         try:
-            for opcode, rec in _records(inner):
-                got, _ = self._record(opcode, rec, partial)
-                messages.extend(got)
-        except _Truncated:
-            if not partial:
-                raise ValueError("chunk ends inside a record") from None
-        return messages
+            for record in StreamReader(io.BytesIO(raw), skip_magic=True, record_size_limit=None).records:
+                records.append(record)
+        except Exception:  # noqa: BLE001 - the first incomplete record is where the chunk was cut
+            pass
+        return records
+
+    # -- a skipped record --------------------------------------------------------------------
+    def _skip(self, pos: int, opcode: int, why: str) -> None:
+        self._close_skipped()
+        if opcode == Opcode.CHUNK:
+            self._skipped = [pos, why, 0, False]  # reported once its message indexes are read
+            return
+        lost = 1 if opcode == Opcode.MESSAGE else 0
+        self._damaged(Damage(str(self.path), pos, "record", f"MCAP {_name(opcode)} record {why}; skipped", lost))
+
+    def _close_skipped(self) -> None:
+        if self._skipped is None:
+            return
+        pos, why, messages, indexed = self._skipped
+        self._skipped = None
+        self._damaged(Damage(str(self.path), pos, "chunk", f"MCAP chunk {why}; skipped",
+                             messages if indexed else None))
+
+
+def _name(opcode: int) -> str:
+    try:
+        return Opcode(opcode).name.lower()
+    except ValueError:
+        return f"opcode {opcode:#04x}"
+
+
+def _decode(opcode: int, record: bytes) -> McapRecord | None:
+    """One complete record (head and body) decoded by the library; ``None`` for an opcode the
+    MCAP specification does not define (readers skip those)."""
+    try:
+        Opcode(opcode)
+    except ValueError:
+        return None
+    reader = StreamReader(io.BytesIO(record), skip_magic=True, emit_chunks=True, record_size_limit=None)
+    return next(iter(reader.records))
+
+
+def _decompress_prefix(chunk: Chunk) -> bytes:
+    """As much of a cut chunk's data as decompresses."""
+    if chunk.compression == "":
+        return chunk.data
+    if chunk.compression == "zstd":
+        import zstandard
+
+        return zstandard.ZstdDecompressor().decompressobj().decompress(chunk.data)
+    if chunk.compression == "lz4":
+        import lz4.frame
+
+        return lz4.frame.LZ4FrameDecompressor().decompress(chunk.data)
+    return b""

@@ -1,7 +1,7 @@
 """The bag reader: a bag's messages as seawatch messages, in log-time order.
 
 See :mod:`seawatch.io.bag` for what it reads, yields and counts. The parts: the events of the
-file(s) (:mod:`.sources`, MCAP through :mod:`.mcap_records`), the route of each topic
+file(s) (:mod:`.sources`, MCAP records through :mod:`.mcap_records`), the route of each topic
 (:mod:`.routing` over the :mod:`.layout`), the ROS message conversions
 (:mod:`seawatch.io.rosmsgs`) and the IMU attitude merged into each GNSS fix
 (:class:`seawatch.geometry.attitude.AttitudeMerge`); here: the conversion of each routed
@@ -157,6 +157,7 @@ class BagReader:
         self.stats: dict[str, Any] = {
             "counts": Counter(), "yielded": Counter(), "corrupt": 0, "dropped_points": 0,
             "truncated": False, "unknown_topics": [], "out_of_order": 0, "unsupported_encodings": [],
+            "corrupt_chunks": 0, "corrupt_chunks_uncounted": 0, "damage": [],
         }
         self._router = Router(BagLayout(self.config, self.topic_map), self.topic_map, self.truth, self.sensors)
         self._velocity: dict[str, Any] = {}  # gnss sensor ("" = any) -> latest TwistStamped

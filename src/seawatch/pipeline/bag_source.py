@@ -160,9 +160,9 @@ def _reader(path, config, topic_map, gate: CameraGate, guard: IntakeGuard, camer
     """``(reader, slimmed messages)``: a :class:`BagReader` that decodes no frame itself and parses
     only the truth of ``truth_sensors``; its messages go through the intake guard, then
     :func:`_slim` (which decodes the frames the gate takes)."""
-    from seawatch.io.bag import BagReader
+    from seawatch.io.capture import open_reader
 
-    reader = BagReader(path, config, topic_map, truth=truth_sensors, decode_images=False)
+    reader = open_reader(path, config, topic_map, truth=truth_sensors, decode_images=False)
 
     def messages():
         for message in reader:

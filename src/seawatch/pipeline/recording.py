@@ -22,7 +22,8 @@ def load_recording(bag: Path, config: SeawatchConfig | str | Path | None, topic_
     embedded in a seawatch bag), the scenario (``None`` for a recording seawatch did not
     simulate) and the reader that found them."""
     from seawatch.config import load_config
-    from seawatch.io.bag import BagError, BagReader
+    from seawatch.io.bag import BagError
+    from seawatch.io.capture import open_reader
 
     if isinstance(config, str | Path):
         config = load_config(config)
@@ -30,7 +31,7 @@ def load_recording(bag: Path, config: SeawatchConfig | str | Path | None, topic_
     scenario = embedded = None
     reader = None
     try:
-        reader = BagReader(bag, config, topic_map, truth=False)
+        reader = open_reader(bag, config, topic_map, truth=False)
         scenario, embedded = reader.read_embedded()
     except BagError as exc:
         if config is None:
@@ -47,7 +48,9 @@ def load_recording(bag: Path, config: SeawatchConfig | str | Path | None, topic_
 def adopt_recording(bag: Path, config: SeawatchConfig, topic_map, scenario) -> tuple[SeawatchConfig, list[str]]:
     """The config with what a foreign recording says (CameraInfo, /tf_static, own-ship topic) and
     the notes on it; a simulated recording's embedded config is left as it is."""
-    if scenario is not None:
+    from seawatch.io.capture import is_capture
+
+    if scenario is not None or is_capture(bag):  # a capture has no CameraInfo or TF to adopt
         return config, []
     from seawatch.io.bag import BagError
     from seawatch.io.bag.survey import apply_survey, survey_recording

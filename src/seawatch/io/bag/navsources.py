@@ -28,7 +28,7 @@ from seawatch.geometry.transforms import RigidTransform
 from seawatch.io import rosmsgs
 from seawatch.types import NavState
 
-__all__ = ["NmeaNav", "PoseNav", "nav_source_name"]
+__all__ = ["NmeaNav", "PoseNav", "nav_source_name", "yaw_from_bearing"]
 
 #: message type -> how the run names it when it says where the own ship comes from
 _SOURCE_NAMES = {
@@ -147,13 +147,21 @@ class NmeaNav:
         decoder.ais.clear()
         return out
 
+    def has_heading(self, stamp: int) -> bool:
+        """Whether a true heading no older than ``max_age_ns`` is known at ``stamp``."""
+        return self._heading is not None and stamp - self._heading[0] <= self.max_age_ns
+
+    def from_record(self, record: Any, sensor: str, frame_id: str) -> NavState | None:
+        """One :class:`~seawatch.io.nmea0183.OwnShipRecord` merged; a NavState for a position."""
+        return self._merge(record, record.stamp_ns, sensor, frame_id)
+
     def _merge(self, record: Any, stamp: int, sensor: str, frame_id: str) -> NavState | None:
         heading = record.heading_rad
         if heading is not None and record.heading_reference == "magnetic":
             variation = record.magnetic_variation_rad
             heading = None if variation is None else heading + variation  # true only with the variation
         if heading is not None:
-            self._heading = (stamp, _yaw_from_bearing(heading))
+            self._heading = (stamp, yaw_from_bearing(heading))
         if record.speed_mps is not None:
             self._velocity = (stamp, record.speed_mps, record.course_rad or 0.0)
         if record.latitude_deg is None or record.longitude_deg is None:
@@ -166,11 +174,11 @@ class NmeaNav:
             _, speed, course = self._velocity
             velocity = np.array([speed * math.sin(course), speed * math.cos(course), 0.0])
             if self._heading is None and speed > 0.5:  # no compass: the course is the best heading there is
-                yaw = _yaw_from_bearing(course)
+                yaw = yaw_from_bearing(course)
         return NavState(stamp, sensor, frame_id or sensor, record.latitude_deg, record.longitude_deg,
                         record.altitude_m or 0.0, 0.0, 0.0, yaw, velocity)
 
 
-def _yaw_from_bearing(bearing: float) -> float:
+def yaw_from_bearing(bearing: float) -> float:
     """ENU yaw (counter-clockwise from east) of a bearing clockwise from true north."""
     return math.remainder(math.pi / 2.0 - bearing, 2.0 * math.pi)

@@ -247,3 +247,22 @@ def test_a_foreign_recording_is_placed_where_it_was_made(tmp_path, fmt):
     # the own ship in the report is where the recording put it, heading included
     ownship = lines[-1]["ownship"]
     assert ownship["latitude_deg"] == pytest.approx(LAT0, abs=1e-5)
+
+
+def test_inspect_says_what_a_run_would_take_from_the_recording(tmp_path):
+    from typer.testing import CliRunner
+
+    from seawatch.cli import app
+
+    bag = write_ros2_mcap(tmp_path / "foreign")
+    args = ["inspect", str(bag), "--config", "wamv", "--json"]
+    for topic, sensor in TOPIC_MAP.items():
+        args += ["--remap", f"{topic}:={sensor}"]
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 0, result.output
+    found = json.loads(result.stdout)
+    notes = "\n".join(found["recording"])
+    assert "intrinsics from CameraInfo (640x480" in notes and "mount from /tf" in notes
+    assert "own ship: NavSatFix on /ublox/fix" in notes
+    feeds = {t["topic"]: (t["sensor"], t["use"]) for t in found["topics"]}
+    assert feeds["/cam/camera_info"] == ("front", "camera_info")

@@ -251,7 +251,7 @@ def inspect(
 ) -> None:
     """List a recording's topics, types, rates, frames and time span, and which sensor each feeds.
 
-    JSON keys: path, span_s, topics, config, sensors_without_topic
+    JSON keys: path, span_s, topics, config, sensors_without_topic, recording
     """
     from seawatch.config import ConfigError, load_config
     from seawatch.io.bag import BagError, BagReader
@@ -259,11 +259,17 @@ def inspect(
 
     if not input_bag.exists():
         fail(f"{input_bag}: no such bag")
+    from seawatch.pipeline.recording import adopt_recording
+
+    notes: list[str] = []
     try:
         cfg = load_config(config) if config is not None else None
-        if cfg is None:
-            _, cfg = BagReader(input_bag).read_embedded()
-        found = inspect_bag(input_bag, cfg, topic_map_option(topic, remap) or None)
+        scenario, embedded = BagReader(input_bag).read_embedded()
+        cfg = cfg if cfg is not None else embedded
+        topic_map = topic_map_option(topic, remap) or None
+        found = inspect_bag(input_bag, cfg, topic_map)
+        if cfg is not None:  # what a run would take from the recording (CameraInfo, /tf_static, own ship)
+            notes = adopt_recording(input_bag, cfg, topic_map, scenario)[1]
     except ConfigError as exc:
         fail(f"invalid config\n{exc}")
     except (BagError, ValueError) as exc:
@@ -271,7 +277,7 @@ def inspect(
     missing = found.unmapped_sensors(cfg) if cfg is not None else []
     if as_json:
         print_json({**found.as_dict(), "config": None if cfg is None else cfg.platform.name,
-                    "sensors_without_topic": missing})
+                    "sensors_without_topic": missing, "recording": notes})
         return
     rows = [{"topic": t.topic, "type": t.msgtype, "messages": str(t.count), "rate Hz": fmt(t.rate_hz, ".2f"),
              "frame": t.frame_id or "", "feeds": f"{t.sensor or ''} ({t.use})" if t.use else "ignored"}
@@ -280,6 +286,8 @@ def inspect(
     console.print(table(rows, columns, title=f"{input_bag.name}: {found.span_s:.1f} s", right=("messages", "rate Hz")))
     say(f"config: {cfg.platform.name if cfg is not None else 'none (pass --config)'}; embedded: "
         f"{', '.join(found.embedded) or 'nothing (not recorded by seawatch simulate)'}")
+    for note in notes:
+        say(f"recording: {note}")
     if missing:
         say(f"[yellow]sensors of the config without a topic:[/yellow] {', '.join(missing)} "
             "(map them with --topic TOPIC=SENSOR or --remap TOPIC:=SENSOR)")

@@ -24,7 +24,8 @@ from seawatch.io.bag.sources import BagEvents
 __all__ = ["BagInspection", "TopicInfo", "inspect_bag"]
 
 #: routes that carry a sensor's data (the others: truth, masks, scenario, static transforms)
-_SENSOR_DATA = frozenset({"image", "camera_info", "cloud", "radar", "imu", "gnss", "ais"})
+_SENSOR_DATA = frozenset({"image", "camera_info", "cloud", "radar", "imu", "gnss", "odometry", "pose", "nmea",
+                          "ais"})
 
 
 @dataclass

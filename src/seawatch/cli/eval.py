@@ -236,6 +236,7 @@ def eval_horizon(
     import cv2
     import numpy as np
 
+    from seawatch.camera.horizon.svm import shipped_model_path
     from seawatch.eval.horizon import evaluate, evaluate_time_split
 
     cv2.setNumThreads(int(threads))
@@ -252,7 +253,8 @@ def eval_horizon(
             excluded = 0
             kwargs: dict[str, Any] = {"model": model} if model is not None else {}
             if model is not None:
-                samples, excluded = _honest_samples(samples, model, simulate, seed, svm_model or "shipped")
+                source = svm_model or shipped_model_path(model.modality)
+                samples, excluded = _honest_samples(samples, model, simulate, seed, source)
             if image_method:
                 kwargs = {"image_method": image_method, "image_kwargs": kwargs}
             result = evaluate(samples, base, imu_sigma_rad=float(np.radians(imu_sigma_deg)), **kwargs)

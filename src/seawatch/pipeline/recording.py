@@ -42,6 +42,7 @@ def load_recording(bag: Path, config: SeawatchConfig | str | Path | None, topic_
         if embedded is None:
             raise ValueError(f"{bag}: holds no seawatch platform config; pass the platform config with --config")
         config = embedded
+    assert isinstance(config, SeawatchConfig)
     return config, scenario, reader
 
 

@@ -6,10 +6,13 @@ full-resolution image. Methods (one module each):
 
 * ``ettinger`` (:mod:`.ettinger`): colour-covariance optimisation (Ettinger et al.), Hough
   candidates, integral-image statistics; ``mode="gray"`` for single-channel images.
-* ``svm`` (:mod:`.svm`): the paper's SVM water / non-water classifier (needs ``model=``).
+* ``svm`` (:mod:`.svm`): the paper's SVM water / non-water classifier (``model=``; without it
+  the model shipped for the image's modality, :func:`~.svm.modality_of`).
 * ``imu`` (:mod:`.imu`): the line from attitude and the camera model; with ``image_method=``
   the image method searches a band around it and the two are fused by confidence.
-* ``gradient`` (:mod:`.gradient`): per-column gradient maxima + RANSAC (baseline).
+* ``gradient`` (:mod:`.gradient`): candidate lines through the per-column gradient maxima; the
+  strongest consistent edge, or the topmost sky/sea texture boundary above it (the classical
+  default).
 * ``hough`` (:mod:`.hough`): the longest Hough segment (baseline).
 
 Bad inputs (NaN, tiny, wrong shape) raise :class:`~seawatch.camera.image.ImageError`; flat
@@ -19,6 +22,8 @@ estimates over time.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from seawatch.camera.horizon._common import HorizonEstimate, flat_estimate
@@ -26,11 +31,19 @@ from seawatch.camera.horizon.ettinger import detect_ettinger
 from seawatch.camera.horizon.gradient import detect_gradient
 from seawatch.camera.horizon.hough import detect_hough
 from seawatch.camera.horizon.imu import band_half_width_px, fuse_estimates, predict_imu
-from seawatch.camera.horizon.svm import SvmModel, detect_svm, train_svm
+from seawatch.camera.horizon.svm import (
+    SvmModel,
+    detect_svm,
+    image_digest,
+    modality_of,
+    shipped_model,
+    train_svm,
+)
 from seawatch.camera.image import as_rgb, is_flat
 from seawatch.geometry.horizon import HorizonLine
 
-__all__ = ["METHODS", "HorizonEstimate", "HorizonFilter", "SvmModel", "detect_horizon", "train_svm"]
+__all__ = ["METHODS", "HorizonEstimate", "HorizonFilter", "SvmModel", "detect_horizon", "image_digest",
+           "modality_of", "shipped_model", "train_svm"]
 
 METHODS = ("ettinger", "svm", "imu", "gradient", "hough")
 
@@ -39,24 +52,29 @@ def _image_method(rgb, gray, method, band=None, **kwargs) -> HorizonEstimate:
     if method == "ettinger":
         mode = kwargs.pop("mode", None)
         if mode is None:
-            sub = rgb[::4, ::4]
-            single = bool(np.all(sub[..., 0] == sub[..., 1]) and np.all(sub[..., 1] == sub[..., 2]))
-            mode = "gray" if single else "colour"
+            mode = "gray" if modality_of(rgb) == "thermal" else "colour"
         return detect_ettinger(gray if mode == "gray" else rgb, mode=mode, band=band, **kwargs)
     if method == "gradient":
         return detect_gradient(gray, band=band, **kwargs)
     if method == "hough":
         return detect_hough(gray, **kwargs)
     if method == "svm":
-        return detect_svm(rgb, band=band, **kwargs)
+        model = kwargs.pop("model", None)
+        return detect_svm(rgb, model if model is not None else _shipped(modality_of(rgb)), band=band, **kwargs)
     raise ValueError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
+
+
+@lru_cache(maxsize=2)
+def _shipped(modality: str) -> SvmModel:
+    return shipped_model(modality)
 
 
 def detect_horizon(image, method: str = "ettinger", **kwargs) -> HorizonEstimate:
     """Sea-sky line of ``image`` (H x W x 3 uint8 RGB; gray / RGBA / float accepted).
 
     ``method`` is one of :data:`METHODS`; ``kwargs`` go to the method's function
-    (``detect_ettinger``, ``detect_svm`` (``model=`` required), ``detect_gradient``,
+    (``detect_ettinger``, ``detect_svm`` (``model=``, default the shipped model of the image's
+    modality), ``detect_gradient``,
     ``detect_hough``). ``method="imu"`` takes ``camera``, ``world_from_optical``, ``height_m``,
     optionally ``attitude_sigma_rad`` and ``image_method`` (search and fuse; its own kwargs in
     ``image_kwargs``).

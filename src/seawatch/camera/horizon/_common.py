@@ -15,11 +15,14 @@ from seawatch.geometry.horizon import HorizonLine
 
 __all__ = [
     "HorizonEstimate",
+    "band_rows",
     "downscale",
     "fit_line_robust",
     "flat_estimate",
     "line_from_scaled",
     "refine_line",
+    "shift_line",
+    "tls_lines",
 ]
 
 _MAX_ABS_THETA = np.radians(60.0)
@@ -65,6 +68,21 @@ def downscale(gray: np.ndarray, max_width: int) -> tuple[np.ndarray, float]:
     s = w / float(max_width)
     small = cv2.resize(gray, (max_width, max(int(round(h / s)), 4)), interpolation=cv2.INTER_AREA)
     return small, s
+
+
+def shift_line(line: HorizonLine, dv: float) -> HorizonLine:
+    """``line`` moved down by ``dv`` rows (e.g. from a crop of the image back to the image)."""
+    return HorizonLine(line.theta, line.rho + float(dv) * float(np.cos(line.theta)))
+
+
+def band_rows(line: HorizonLine, half_px: float, width: int, height: int,
+              margin_px: float = 0.0) -> tuple[int, int] | None:
+    """Rows ``[r0, r1)`` holding the band ``half_px`` around ``line`` plus ``margin_px``, clipped
+    to the image; ``None`` when fewer than 8 rows of it are inside."""
+    v = np.asarray(line.v_at(np.array([0.0, width - 1.0])), float)
+    r0 = max(int(np.floor(v.min() - half_px - margin_px)), 0)
+    r1 = min(int(np.ceil(v.max() + half_px + margin_px)) + 1, height)
+    return (r0, r1) if r1 - r0 >= 8 else None
 
 
 def line_from_scaled(theta: float, v_centre_small: float, u_centre_small: float, s_u: float,
@@ -113,19 +131,39 @@ def fit_line_robust(u: np.ndarray, v: np.ndarray, threshold_px: float, rng=None,
     for _ in range(2):
         if inliers.sum() < 2 or np.ptp(u[inliers]) == 0:
             break
-        line = HorizonLine.from_points(u[inliers], v[inliers])
-        if abs(line.theta) >= max_abs_theta:
+        theta, rho = (float(x[0]) for x in tls_lines(u, v, inliers[None, :]))
+        if abs(theta) >= max_abs_theta:
             return None, None
-        new = np.abs(line.signed_distance(u, v)) < threshold_px
+        new = np.abs(-u * np.sin(theta) + v * np.cos(theta) - rho) < threshold_px
         if new.sum() < 2:
             break
         inliers = new
     if inliers.sum() < 2 or np.ptp(u[inliers]) == 0:
         return None, None
-    line = HorizonLine.from_points(u[inliers], v[inliers])
+    theta, rho = (float(x[0]) for x in tls_lines(u, v, inliers[None, :]))
+    if abs(theta) >= max_abs_theta:
+        return None, None
     full = np.zeros(ok.shape, bool)
     full[np.flatnonzero(ok)] = inliers
-    return line, full
+    return HorizonLine(theta, rho), full
+
+
+def tls_lines(u: np.ndarray, v: np.ndarray, member: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Total-least-squares lines ``(theta, rho)`` through the points of each row of ``member``.
+
+    ``member`` is a ``(K, P)`` mask (or weights) over the points ``(u, v)``; the line of a row
+    has the direction of the largest spread of its points (the same line as
+    :meth:`HorizonLine.from_points`, from second moments instead of an SVD, so K lines cost
+    three matrix products).
+    """
+    m = np.asarray(member, float)
+    n = np.maximum(m.sum(axis=1), 1e-12)
+    mu, mv = m @ u / n, m @ v / n
+    suu = m @ (u * u) - n * mu * mu
+    svv = m @ (v * v) - n * mv * mv
+    suv = m @ (u * v) - n * mu * mv
+    theta = 0.5 * np.arctan2(2.0 * suv, suu - svv)
+    return theta, -mu * np.sin(theta) + mv * np.cos(theta)
 
 
 def refine_line(gray: np.ndarray, line: HorizonLine, band_px: float = 6.0, columns: int = 96,

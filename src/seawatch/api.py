@@ -26,57 +26,13 @@ RunSummary` of ``summary.json``. ``seawatch run`` is this API with files written
 from __future__ import annotations
 
 from collections.abc import Iterator
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from seawatch.config import SeawatchConfig
+from seawatch.pipeline.recording import Recording, open_recording
 
 __all__ = ["Pipeline", "Recording", "open_recording", "simulate"]
-
-
-@dataclass
-class Recording:
-    """A recording opened by :func:`open_recording`: where it is, the platform config it is read
-    with (the recording's camera intrinsics and mounts adopted, see ``notes``), its simulated
-    scenario (``None`` for a real recording) and the topic map."""
-
-    path: Path
-    config: SeawatchConfig
-    scenario: Any = None
-    topic_map: dict[str, str] = field(default_factory=dict)
-    notes: list[str] = field(default_factory=list)
-
-    def messages(self, truth: bool = False) -> Iterator[Any]:
-        """The recording's messages (``seawatch.types`` objects) in the order the reader gives."""
-        from seawatch.io.bag import read_bag
-
-        yield from read_bag(self.path, self.config, self.topic_map, truth=truth)
-
-    def __iter__(self) -> Iterator[Any]:
-        return self.messages()
-
-
-def open_recording(path, config: SeawatchConfig | str | Path | None = None,
-                   topic_map: dict[str, str] | None = None, overrides: dict[str, Any] | None = None) -> Recording:
-    """Open a ROS 1 ``.bag``, a ROS 2 bag (MCAP or sqlite3) or a seawatch simulation.
-
-    ``config``: a :class:`SeawatchConfig`, a preset name or a YAML file (default: the one a
-    seawatch simulation embeds); ``topic_map``: recording topic -> sensor name (``--remap``);
-    ``overrides``: dotted config fields (``{"processing.camera.rate_hz": 5}``). Raises
-    ``FileNotFoundError`` for a missing file and ``ValueError`` / ``ConfigError`` with the reason
-    for a recording that cannot be read with that config."""
-    from seawatch.config import with_overrides
-    from seawatch.pipeline._guards import check_topic_map
-    from seawatch.pipeline.recording import adopt_recording, load_recording
-
-    path = Path(path)
-    topic_map = dict(topic_map or {})
-    loaded, scenario, _ = load_recording(path, config, topic_map)
-    loaded = with_overrides(loaded, overrides or {}, "open_recording overrides")
-    check_topic_map(loaded, topic_map)
-    adopted, notes = adopt_recording(path, loaded, topic_map, scenario)
-    return Recording(path, adopted, scenario, topic_map, notes)
 
 
 class Pipeline:

@@ -538,7 +538,7 @@ def process_bag(bag, out_dir=None, config: SeawatchConfig | None = None, options
     options = options or RunOptions()
     if option_fields:
         options = replace(options, **option_fields)
-    from seawatch.api import open_recording
+    from seawatch.pipeline.recording import open_recording
 
-    recording = open_recording(bag, config, topic_map, overrides)  # the API is the one way in
+    recording = open_recording(bag, config, topic_map, overrides)  # seawatch.open_recording: the one way in
     return Run(out_dir, options, recording=recording).run()

@@ -38,6 +38,7 @@ def test_run_process_and_the_cli_path_give_the_same_reports(lidar_bag, tmp_path,
     stream = seawatch.Pipeline.from_config(recording.config, **lean)
     fed = [r for m in recording.messages() for r in stream.process(m)]
     summary = stream.close()
+    fed += stream.final_reports
     assert len(files) == len(ran) == len(fed) == summary.reports > 10
     assert any(r["obstacles"] for r in files)
     assert [json.loads(json.dumps(r)) for r in ran] == files

@@ -124,6 +124,13 @@ def _detection_tables(i: Inputs) -> list[str]:
     return [f"gate={saved}"]
 
 
+def _train_segmenter(i: Inputs) -> list[str]:
+    pytest.importorskip("torch")  # the train extra (CI installs no torch)
+    return ["--simulate", "open-sea", "--weathers", "sunny", "--seeds", "1", "--frames", "1", "--val-seeds", "2",
+            "--steps", "2", "--batch", "2", "--width", "64", "--height", "48", "--out", str(i.tmp / "seg.onnx"),
+            "--work", str(i.tmp / "seg-work"), "--cache", str(i.tmp / "seg-cache")]
+
+
 # command -> (its arguments besides --json, the parts of its "JSON keys" checked)
 CASES: dict[str, tuple[Callable[[Inputs], list[str]], tuple[str, ...]]] = {
     "version": (lambda i: [], ("",)),
@@ -136,6 +143,7 @@ CASES: dict[str, tuple[Callable[[Inputs], list[str]], tuple[str, ...]]] = {
     "run": (lambda i: [str(i.bag), "--out", str(i.tmp / "run"), "-q", "--no-workers", "--no-report", "--no-mcap"],
             ("",)),
     "convert": (lambda i: [str(i.bag), str(i.tmp / "converted"), "--format", "sqlite3", "--overwrite"], ("",)),
+    "live": (lambda i: ["--replay", str(i.bag), "--speed", "8", "-q", "--out", str(i.tmp / "live")], ("",)),
     "demo": (lambda i: ["--out", str(i.tmp / "demo"), "--duration", "0.5", "-q"], ("",)),
     "bench": (lambda i: ["--duration", "0.5", "--no-peer", "--out", str(i.tmp / "bench.json"),
                          "--cache", str(i.tmp / "bench"), "-q"], ("",)),
@@ -149,12 +157,14 @@ CASES: dict[str, tuple[Callable[[Inputs], list[str]], tuple[str, ...]]] = {
     "eval horizon": (lambda i: ["--simulate", "open-sea", "--frames", "2"], ("",)),
     "eval detection": (lambda i: ["--simulate", "gate", "--frames", "1"], ("",)),
     "eval detection-tables": (_detection_tables, ("",)),
+    "eval segmentation": (lambda i: ["--simulate", "open-sea", "--frames", "1"], ("",)),
     "calibrate intrinsics": (lambda i: [str(p) for p in i.images], ("",)),
     "calibrate homography": (lambda i: [str(i.homography_csv)], ("",)),
     "calibrate camera-lidar": (lambda i: ["--config", "wamv", "--correspondences", str(i.correspondences_csv)],
                                ("", "correspondences")),
     "train horizon-svm": (lambda i: ["--simulate", "open-sea", "--weathers", "sunny", "--seeds", "1001", "--frames",
                                      "1", "--sim-samples-per-image", "200", "--out", str(i.tmp / "svm.json")], ("",)),
+    "train segmenter": (_train_segmenter, ("",)),
 }
 
 

@@ -47,6 +47,7 @@ class Pipeline:
         self.config, self.out_dir, self.overrides, self.options = config, out_dir, dict(overrides or {}), options
         self._run: Any = None
         self.result: Any = None
+        self.final_reports: list[dict[str, Any]] = []
 
     @classmethod
     def from_config(cls, config: SeawatchConfig | str | Path, *, out_dir=None,
@@ -91,11 +92,13 @@ class Pipeline:
         return run.feed(message)
 
     def close(self) -> Any:
-        """End a :meth:`process` stream: flush and close every output; the run's summary."""
+        """End a :meth:`process` stream: flush and close every output; the run's summary. The
+        reports the final flush made (what the chains and the intake guard still held) are in
+        :attr:`final_reports`."""
         if self._run is None:
             raise RuntimeError("nothing to close: no message was processed")
         if self.result is None:
-            self.result, _ = self._run.end()
+            self.result, self.final_reports = self._run.end()
         return self.result.summary
 
     @property

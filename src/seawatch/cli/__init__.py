@@ -23,7 +23,7 @@ from __future__ import annotations
 import typer
 
 import seawatch
-from seawatch.cli import batch, calibrate, config, mission, run, sim, train
+from seawatch.cli import batch, calibrate, config, live, mission, run, sim, train
 from seawatch.cli import eval as eval_group
 from seawatch.cli._format import JSON_OPTION, JsonAwareGroup, print_json, say
 
@@ -55,6 +55,7 @@ app.command("convert")(run.convert)
 app.command("version")(version)
 app.command("demo")(run.demo)
 app.command("run")(run.run)
+app.command("live")(live.live)
 app.command("inspect")(run.inspect)
 app.command("batch")(batch.batch)
 app.command("sweep")(batch.sweep)

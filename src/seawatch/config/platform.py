@@ -293,6 +293,8 @@ class SeawatchConfig(StrictModel):
     pipeline: PipelineConfig = PipelineConfig()
     processing: ProcessingConfig = ProcessingConfig()
     tracking: TrackingConfig = TrackingConfig()
+    live: dict[str, Any] = Field(default_factory=dict, description="`seawatch live`: sources per sensor, "
+                                 "outputs, planning goal (validated by seawatch.live.config; docs/live.md)")
 
     @model_validator(mode="after")
     def _unique_names(self) -> SeawatchConfig:
@@ -325,6 +327,8 @@ class SeawatchConfig(StrictModel):
         where they were set)."""
         default = {"pipeline": PipelineConfig(), "processing": ProcessingConfig(), "tracking": TrackingConfig()}
         skip = {name for name, value in default.items() if getattr(self, name) == value}
+        if not self.live:
+            skip.add("live")
         return self.model_dump_json(exclude=skip)
 
 

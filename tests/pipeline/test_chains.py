@@ -91,7 +91,7 @@ def test_chain_names_and_parameters_are_validated(lidar_bag):
 @pytest.mark.parametrize(("field", "value"), [
     ("processing.lidar.cluster_distance_m", 2.5),     # clustering radius
     ("processing.lidar.cluster_min_points", 12),      # minimum points per cluster
-    ("tracking.lidar.cluster_radius_m", 0.0),         # tracker's extended-target merging off
+    ("tracking.lidar.cluster_radius_m", 10.0),        # tracker's extended-target merging much wider
     ("tracking.lidar.gate_probability", 0.5),         # tracker gate
     ("tracking.tracker.confirm_hits", 5),             # tracker confirmation
 ])

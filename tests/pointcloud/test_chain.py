@@ -47,20 +47,23 @@ def test_lidar_chain_finds_objects_and_chart_removes_land(harbor):
     world_from_sensor = harbor.world_from_sensor("lidar", 5.0)
     masked = LidarObstacleDetector(cfg, chart).run(sample.message, world_from_sensor)
     land_after = sum(d.attributes["truth_object_id"] < 0 for d in masked.detections)
-    assert land_before > 5 and land_after <= 1
+    # planar 2 m clusters join the shore's returns into a few pieces: fewer land clusters
+    # than the paper's 0.8 m 3D clusters, all of them gone with the chart
+    assert land_before >= 2 and land_after == 0
     assert {d.attributes["truth_object_id"] for d in masked.detections} >= seen - {6, 7}
 
 
 def test_radar_chain_and_motion_compensation(harbor):
     sensor = harbor.config.sensor("radar")
     sweep = MarineRadarSimulator(harbor, sensor).measure(5.0)[0].message
-    det = RadarObstacleDetector(ProcessingConfig().marine_radar_for(sensor))
-    result = det.run(sweep)
+    cfg = ProcessingConfig().marine_radar_for(sensor)
+    blobs = RadarObstacleDetector(cfg).run(sweep)
+    assert len(blobs.detections) > 0 and blobs.counts["large_blobs"] >= 1  # the shore
+    # the cluster detector: without CFAR the extended land echoes form big clusters dropped
+    # by hull area; CFAR along range suppresses the land interior and most sea clutter
+    result = RadarObstacleDetector(cfg.model_copy(update={"detector": "cluster", "cfar_method": "ca"})).run(sweep)
     assert len(result.detections) > 0
-    # without CFAR the extended land echoes form big clusters dropped by hull area; CFAR
-    # (on by default) suppresses the land interior and most sea clutter before clustering
-    plain = RadarObstacleDetector(ProcessingConfig().marine_radar_for(sensor).model_copy(
-        update={"cfar_method": "none"})).run(sweep)
+    plain = RadarObstacleDetector(cfg.model_copy(update={"detector": "cluster", "cfar_method": "none"})).run(sweep)
     assert plain.land_clusters >= 1
     assert len(result.cloud) < 0.2 * len(plain.cloud)
     # compensation with the true poses puts a static pillar at its true place at the stamp
@@ -252,3 +255,42 @@ def test_land_octagon_shortcut_agrees_with_hull_area():
     assert is_land.tolist() == expect == [False, False, False, True]
     box = desc.size[:, 0] * desc.size[:, 1]
     assert all(hulls[k] is not None for k in range(len(desc)) if box[k] > 1000 and not is_land[k])
+
+
+def test_sea_level_follows_the_mount_and_explicit_values_win():
+    from seawatch.config import load_config
+
+    for preset, height in (("simulated", 2.6), ("wamv", 1.9)):
+        config = load_config(preset)
+        assert config.processing.lidar_for(config.sensor("lidar")).water_level_m == pytest.approx(-height)
+    config = load_config("simulated")
+    explicit = ProcessingConfig(lidar={"water_level_m": -3.0})
+    assert explicit.lidar_for(config.sensor("lidar")).water_level_m == -3.0
+
+
+def test_sea_plane_tilts_with_the_boat_attitude():
+    from seawatch.geometry.transforms import RigidTransform
+    from seawatch.pointcloud import filter_lidar_cloud
+
+    # a boat rolled 2 degrees: 30 m abeam the sea is ~1 m above / below the level plane
+    world_from_sensor = RigidTransform.from_euler_rpy(math.radians(2.0), math.radians(-1.0), 0.4,
+                                                      translation=(5.0, 7.0, 2.6))
+    rng = np.random.default_rng(3)
+    xy = rng.uniform(-35.0, 35.0, (400, 2))
+    xy = xy[np.hypot(xy[:, 0], xy[:, 1]) > 12.0]
+    sea = np.column_stack([xy, np.zeros(len(xy))])  # world points on the sea
+    buoy = np.column_stack([xy[:50], np.full(50, 0.15)])  # 15 cm above the water
+    sensor_pts = world_from_sensor.inverse().apply(np.vstack([sea, buoy])).astype(np.float32)
+    cloud = PointCloud(1, "lidar", "velodyne", sensor_pts)
+    cfg = LidarProcessingConfig(water_level_m=-2.6, water_margin_m=0.1, voxel_size_m=0.0,
+                                outlier_method="none", hull_box=None, max_range_m=100.0,
+                                azimuth_limit_deg=180.0)
+    counts: dict = {}
+    kept = filter_lidar_cloud(cloud, cfg, counts, world_from_sensor)
+    assert len(kept) == 50 and counts["water"] == len(sea)
+    assert np.allclose(np.sort(kept.xyz[:, 0]), np.sort(sensor_pts[len(sea):, 0]))
+    level = filter_lidar_cloud(cloud, cfg)  # no pose: the level plane of the sensor frame
+    level_sea = int(np.count_nonzero(np.isin(level.xyz[:, 0], sensor_pts[: len(sea), 0])))
+    assert level_sea > 50  # the level plane keeps the raised half of the sea ...
+    off = cfg.model_copy(update={"water_plane_from_attitude": False})
+    assert len(filter_lidar_cloud(cloud, off, None, world_from_sensor)) == len(level)  # ... as does the switch

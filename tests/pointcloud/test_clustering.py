@@ -80,3 +80,32 @@ def test_grid_matches_kdtree_fallback_on_dense_cloud():
     far = np.array([[0.0, 0, 0], [1e9, 0, 0], [1e9 + 0.5, 0, 0]])
     assert _cluster_grid(far, 1e-3) is None
     assert euclidean_cluster_labels(far, 1.0).tolist() == [0, 1, 1]
+
+
+def _wall(x0, x1, y, z, step=0.2):
+    xs = np.arange(x0, x1 + 1e-9, step)
+    return np.column_stack([xs, np.full_like(xs, y), np.full_like(xs, z)])
+
+
+def test_join_masts_joins_a_mast_to_its_hull_only():
+    from seawatch.pointcloud import join_masts
+
+    hull = _wall(38.5, 41.5, 0.0, -2.4)  # the near end of a sailboat, 40 m ahead
+    mast = np.column_stack([np.full(4, 44.5), np.zeros(4), [-0.9, 0.9, 2.6, 4.4]])  # 4.5 m behind
+    pillar = np.column_stack([np.full(3, 20.0), np.full(3, 30.0), [-2.0, -0.5, 1.0]])  # alone
+    buoy = np.array([[44.0, 3.0, -2.3], [44.1, 3.0, -2.3], [44.2, 3.0, -2.3]])  # short: no mast
+    pts = np.vstack([hull, mast, pillar, buoy])
+    labels = euclidean_cluster_labels(pts[:, :2], 2.0)
+    assert labels.max() == 3  # four clusters in the plane
+    joined = join_masts(pts, labels, 0.6, 2.0, 6.0)
+    n_h, n_m, n_p = len(hull), len(mast), len(pillar)
+    assert np.all(joined[: n_h + n_m] == 0)  # mast and hull: one obstacle
+    assert len(np.unique(joined)) == 3 and joined.max() == 2  # renumbered 0..K-1
+    assert len(np.unique(joined[n_h + n_m: n_h + n_m + n_p])) == 1
+    assert joined[-1] != joined[0] and joined[-1] != joined[n_h + n_m]
+    # a mast in front of the hull (nearer the sensor) is not joined; nor with joining off
+    front = pts.copy()
+    front[n_h: n_h + n_m, 0] = 35.0
+    lab_front = euclidean_cluster_labels(front[:, :2], 2.0)
+    assert len(np.unique(join_masts(front, lab_front, 0.6, 2.0, 6.0))) == 4
+    assert np.array_equal(join_masts(pts, labels, 0.0, 2.0, 6.0), labels)

@@ -16,7 +16,7 @@ from seawatch.pointcloud.chain import (
     detect_obstacles,
     filter_lidar_cloud,
 )
-from seawatch.pointcloud.clustering import cluster_indices, euclidean_cluster_labels
+from seawatch.pointcloud.clustering import cluster_indices, euclidean_cluster_labels, join_masts
 from seawatch.pointcloud.filters import (
     azimuth_mask,
     finite_mask,
@@ -55,7 +55,7 @@ __all__ = [
     "cluster_covariance",
     "cluster_indices", "cluster_shape", "clusters_to_detections", "convex_hull_2d",
     "detect_obstacles", "drop_land_clusters", "euclidean_cluster_labels", "filter_lidar_cloud",
-    "finite_mask", "fit_plane_ransac", "hull_box_mask", "load_geojson_polygons",
+    "finite_mask", "fit_plane_ransac", "hull_box_mask", "join_masts", "load_geojson_polygons",
     "polygon_area", "radius_outlier_mask", "range_mask", "spokes_to_cloud", "spray_mask",
     "statistical_outlier_mask", "sweep_from_spokes", "voxel_downsample", "water_mask",
     "world_from_sensor_nav",

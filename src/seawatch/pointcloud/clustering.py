@@ -34,7 +34,7 @@ from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-__all__ = ["euclidean_cluster_labels", "cluster_indices"]
+__all__ = ["euclidean_cluster_labels", "cluster_indices", "join_masts"]
 
 
 def _components(n: int, pairs: np.ndarray) -> np.ndarray:
@@ -205,3 +205,62 @@ def cluster_indices(labels: np.ndarray) -> list[np.ndarray]:
     order = valid[np.argsort(labels[valid], kind="stable")]
     bounds = np.flatnonzero(np.diff(labels[order])) + 1
     return np.split(order, bounds)
+
+
+def join_masts(xyz, labels, max_width_m: float, min_height_m: float, reach_m: float) -> np.ndarray:
+    """Join each mast to the hull it stands on: a tall, thin cluster (xy extent at most
+    ``max_width_m``, height span at least ``min_height_m``) takes the label of the nearest
+    point (xy) of a cluster that is not a mast, within ``reach_m`` and nearer the sensor than
+    the mast's centre (a mast stands inside its hull, so the hull's visible side is nearer).
+
+    Why: a lidar that sees a sailboat end-on or obliquely hits the near end of the hull and,
+    up to 4.5 m behind it, the mast (the deck between is below one ring and above the next);
+    Euclidean clustering makes two obstacles of one boat. Short fragments (buoys, swimmers)
+    are never joined; a pole standing alone (a pillar, a post) joins an object only when one
+    is within ``reach_m`` in front of it.
+
+    ``xyz``: ``N x 3`` in the sensor frame (m); ``labels`` as from
+    :func:`euclidean_cluster_labels`. Returns labels renumbered ``0..K'-1`` in first-point
+    order; ``max_width_m <= 0`` returns ``labels`` unchanged."""
+    labels = np.asarray(labels)
+    k = int(labels.max()) + 1 if len(labels) else 0
+    if max_width_m <= 0 or k < 2:
+        return labels
+    p = np.asarray(xyz, np.float64)
+    lo = np.full((k, 3), np.inf)
+    hi = np.full((k, 3), -np.inf)
+    valid = labels >= 0
+    for j in range(3):
+        np.minimum.at(lo[:, j], labels[valid], p[valid, j])
+        np.maximum.at(hi[:, j], labels[valid], p[valid, j])
+    width = np.hypot(hi[:, 0] - lo[:, 0], hi[:, 1] - lo[:, 1])
+    masts = np.flatnonzero((width <= max_width_m) & (hi[:, 2] - lo[:, 2] >= min_height_m))
+    if len(masts) == 0:
+        return labels
+    others = np.flatnonzero(valid & ~np.isin(labels, masts))
+    if len(others) == 0:
+        return labels
+    tree = cKDTree(p[others, :2])
+    out = labels.copy()
+    for m in masts:
+        centre = 0.5 * (lo[m, :2] + hi[m, :2])
+        dist = float(np.hypot(*centre))
+        if dist == 0.0:
+            continue
+        near = others[tree.query_ball_point(centre, reach_m)]
+        q = p[near, :2]
+        ok = np.einsum("ij,ij->i", q, q) < dist * dist
+        if np.any(ok):
+            gap = np.hypot(*(q[ok] - centre).T)
+            out[labels == m] = labels[near[ok][np.argmin(gap)]]
+    return _first_appearance_order_kept(out)
+
+
+def _first_appearance_order_kept(labels: np.ndarray) -> np.ndarray:
+    """Labels renumbered ``0..K-1`` by first point, ``-1`` kept."""
+    valid = labels >= 0
+    if not np.any(valid):
+        return labels
+    out = np.full(len(labels), -1, np.int64)
+    out[valid] = _first_appearance_order(labels[valid])
+    return out

@@ -36,8 +36,8 @@ import numpy as np
 
 from seawatch.types import PointCloud, RadarSweep
 
-__all__ = ["ConstantTwist", "spokes_to_cloud", "sweep_from_spokes", "SweepAccumulator",
-           "cfar_mask", "ca_cfar_scale"]
+__all__ = ["ConstantTwist", "spokes_to_cloud", "cells_to_cloud", "sweep_from_spokes",
+           "SweepAccumulator", "cfar_mask", "ca_cfar_scale", "pose_at_from_motion"]
 
 PoseAt = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
 
@@ -147,12 +147,19 @@ def cfar_mask(intensities, s_idx, j_idx, *, guard_cells: int = 3, training_cells
 
 def _compensate(xy: np.ndarray, spoke_of_point: np.ndarray, stamps_ns: np.ndarray,
                 ref_ns: int, pose_at: PoseAt) -> np.ndarray:
-    uniq, inv = np.unique(stamps_ns[spoke_of_point], return_inverse=True)
-    pos, head = pose_at(np.concatenate([uniq, [ref_ns]]))
+    # one pose per spoke that holds points (no sort of the points: a spoke lookup table)
+    used = np.zeros(len(stamps_ns), bool)
+    used[spoke_of_point] = True
+    spokes = np.flatnonzero(used)
+    index = np.zeros(len(stamps_ns), np.int64)
+    index[spokes] = np.arange(len(spokes))
+    inv = index[spoke_of_point]
+    pos, head = pose_at(np.concatenate([stamps_ns[spokes], [ref_ns]]))
     pos, head = np.asarray(pos, float), np.asarray(head, float)
-    ps, hs = pos[:-1][inv], head[:-1][inv]
-    wx = ps[:, 0] + np.cos(hs) * xy[:, 0] - np.sin(hs) * xy[:, 1] - pos[-1, 0]
-    wy = ps[:, 1] + np.sin(hs) * xy[:, 0] + np.cos(hs) * xy[:, 1] - pos[-1, 1]
+    cos_s, sin_s = np.cos(head[:-1])[inv], np.sin(head[:-1])[inv]
+    ps = pos[:-1][inv]
+    wx = ps[:, 0] + cos_s * xy[:, 0] - sin_s * xy[:, 1] - pos[-1, 0]
+    wy = ps[:, 1] + sin_s * xy[:, 0] + cos_s * xy[:, 1] - pos[-1, 1]
     c, s = math.cos(head[-1]), math.sin(head[-1])
     return np.column_stack([c * wx + s * wy, -s * wx + c * wy])
 
@@ -187,8 +194,21 @@ def spokes_to_cloud(sweep: RadarSweep, intensity_threshold: float = 40.0, *,
         if cfar is not None:
             k = cfar_mask(inten, s_idx, j_idx, **cfar)
             s_idx, j_idx = s_idx[k], j_idx[k]
+    return cells_to_cloud(sweep, s_idx, j_idx, azimuth_offset_rad=azimuth_offset_rad,
+                          pose_at=pose_at, reference_stamp_ns=ref, cell_fields=cell_fields)
+
+
+def cells_to_cloud(sweep: RadarSweep, s_idx, j_idx, *, azimuth_offset_rad: float = 0.0,
+                   pose_at: PoseAt | None = None, reference_stamp_ns: int | None = None,
+                   cell_fields: dict | None = None) -> PointCloud:
+    """The cells ``(s_idx, j_idx)`` of a sweep as a cloud at their centres (fields and motion
+    compensation as in :func:`spokes_to_cloud`)."""
+    inten = sweep.intensities
+    s_idx = np.asarray(s_idx, np.int64)
+    j_idx = np.asarray(j_idx, np.int64)
+    ref = sweep.stamp_ns if reference_stamp_ns is None else int(reference_stamp_ns)
     az = sweep.azimuths + azimuth_offset_rad
-    r = ranges[j_idx]
+    r = sweep.ranges_m[j_idx]
     xy = np.column_stack([r * np.cos(az)[s_idx], r * np.sin(az)[s_idx]])
     if pose_at is not None and len(xy):
         xy = _compensate(xy, s_idx, sweep.spoke_stamps_ns, ref, pose_at)
@@ -205,6 +225,22 @@ def spokes_to_cloud(sweep: RadarSweep, intensity_threshold: float = 40.0, *,
             raise ValueError(f"cell_fields[{name!r}]: expected shape {inten.shape}, got {grid.shape}")
         fields[name] = grid[s_idx, j_idx]
     return PointCloud(ref, sweep.sensor, sweep.frame_id, xyz, fields)
+
+
+def pose_at_from_motion(world_from_sensor, stamp_ns: int, velocity_xy, yaw_rate: float) -> PoseAt:
+    """The radar's planar world pose at any stamps, extrapolated from ``world_from_sensor`` at
+    ``stamp_ns`` with the vessel's ENU velocity (m/s) and yaw rate (rad/s): constant over one
+    revolution (2.5 s at 24 rpm), which is what the INS gives a chain between fixes."""
+    rot = np.asarray(world_from_sensor.rotation.as_matrix(), float)
+    xy0 = np.asarray(world_from_sensor.translation, float)[:2]
+    h0 = math.atan2(rot[1, 0], rot[0, 0])
+    v = np.asarray(velocity_xy, float)[:2]
+
+    def pose_at(stamps_ns) -> tuple[np.ndarray, np.ndarray]:
+        dt = (np.asarray(stamps_ns, np.int64) - int(stamp_ns)) * 1e-9
+        return xy0[None, :] + dt[:, None] * v[None, :], h0 + float(yaw_rate) * dt
+
+    return pose_at
 
 
 class SweepAccumulator:

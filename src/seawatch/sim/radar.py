@@ -310,7 +310,7 @@ class MarineRadarSimulator:
         total += land
         if len(flat):
             total.reshape(-1)[:] += np.bincount(flat, contrib_power, minlength=S * R).astype(np.float32)
-        intensity = np.clip(np.rint((255.0 / self.dynamic_range_db * 10.0) * np.log10(total)), 0, 255).astype(np.uint8)
+        intensity = np.clip(np.rint((255.0 / self.dynamic_range_db * 10.0) * np.log10(np.maximum(total, 1e-30))), 0, 255).astype(np.uint8)
 
         stamp = self.world.stamp_ns(t)
         # world.stamp_ns for every spoke, vectorised (the same rounding)
@@ -518,10 +518,15 @@ class MarineRadarSimulator:
             has_exit = np.isfinite(x) & (x < max_range)
             np.maximum.at(blockers, (s_idx[has_exit], j_x[has_exit]), slope_x[has_exit].astype(np.float32))
             running[s_idx] = np.maximum(running[s_idx], np.maximum(slope_e, slope_x))
-            # the wall between this spoke's ray and its neighbours': spread over that range span
+            # the wall between this spoke's ray and its neighbours': spread over that range span.
+            # Only a neighbour that enters the same land mass bounds that wall: the next
+            # spoke past a pier's end enters the shore behind it, and spreading the pier's
+            # wall half-way to the shore put a 15 m wedge of "pier" in open water
             e_prev, e_next = np.roll(e_all, 1)[s_idx], np.roll(e_all, -1)[s_idx]
+            k_all = which[:, q]
+            same = np.stack([np.roll(k_all, -1)[s_idx] == k_of, np.roll(k_all, 1)[s_idx] == k_of])
             gaps = np.stack([np.abs(e_next - e), np.abs(e - e_prev)])
-            gaps = np.where(np.isfinite(gaps) & (gaps < 100.0), gaps, 0.0)
+            gaps = np.where(same & np.isfinite(gaps) & (gaps < 100.0), gaps, 0.0)
             span = 0.5 * gaps.sum(axis=0)
             for k in np.unique(k_of[seen]):
                 sel = seen & (k_of == k)

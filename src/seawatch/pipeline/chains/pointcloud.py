@@ -6,8 +6,9 @@ one mapping :meth:`seawatch.config.ProcessingConfig.lidar_for` (``marine_radar_f
 
 * ``lidar``: crop, outliers, water / spray / own-hull removal, Euclidean clustering, land
   filter, chart mask (WAM-V III.E, asv_perception III.A);
-* ``marine_radar``: spokes -> CFAR -> cloud -> clusters -> land filter (the sweep's derived
-  point cloud is passed on to the sinks but not processed again);
+* ``marine_radar``: spokes -> background, CFAR over range and azimuth -> blobs -> chart and
+  land memory -> obstacles, every spoke placed with the pose extrapolated from the latest
+  fix (the sweep's derived point cloud is passed on to the sinks but not processed again);
 * ``mmwave_radar``: the radar's point list through the radar cloud chain (planar clustering;
   there is no dedicated mmWave detector yet).
 
@@ -58,7 +59,8 @@ class PointCloudChain(SensorChain):
         self.empty += int(len(message) == 0) if cloud else int(message.intensities.size == 0)
         world_from_sensor = pose.pose @ self.mount
         timer = self.context.timer
-        result = timer.call(f"{self.sensor}/obstacles", self.detector.run, message, world_from_sensor)
+        extra = {} if cloud else {"pose_at": _sweep_motion(pose.nav, world_from_sensor)}
+        result = timer.call(f"{self.sensor}/obstacles", self.detector.run, message, world_from_sensor, **extra)
         dets = result.detections
         event = CloudEvent(message, self.sensor_config.type, dets) if cloud else None
         return [ChainOutput(scan=self._scan(message.stamp_ns, dets, world_from_sensor), event=event)]
@@ -76,7 +78,21 @@ class PointCloudChain(SensorChain):
         pts = world_from_sensor.apply(np.array([d.position for d in dets]))
         rot = world_from_sensor.rotation.as_matrix()
         covs = np.array([rot @ d.covariance @ rot.T for d in dets])
-        return Scan(stamp_ns, self.sensor, pts[:, :2], covs[:, :2, :2], origin=world_from_sensor.translation[:2])
+        # each cluster's box: extents, and the yaw of its length axis turned into the world frame
+        sizes = np.array([np.full(3, np.nan) if d.size is None else d.size for d in dets])
+        yaw = np.array([d.attributes.get("yaw", np.nan) for d in dets], dtype=np.float64)
+        axis = rot[:2, :2] @ np.stack([np.cos(yaw), np.sin(yaw)])
+        return Scan(stamp_ns, self.sensor, pts[:, :2], covs[:, :2, :2], origin=world_from_sensor.translation[:2],
+                    sizes=sizes, yaws=np.arctan2(axis[1], axis[0]))
+
+
+def _sweep_motion(nav, world_from_sensor):
+    """The radar's pose over a revolution from the latest fix (its ENU velocity and yaw rate):
+    each spoke is placed where the antenna was when it fired (7.5 m apart at 3 m/s)."""
+    from seawatch.pointcloud.radar import pose_at_from_motion
+
+    return pose_at_from_motion(world_from_sensor, nav.stamp_ns, np.asarray(nav.velocity_enu)[:2],
+                               float(np.asarray(nav.angular_velocity)[2]))
 
 
 def _chart(context: ChainContext, kind: str):

@@ -13,7 +13,6 @@ import time  # noqa: E402
 
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
-from seawatch.pointcloud.stages import radar_processing_from_sensor  # noqa: E402
 from sklearn.cluster import DBSCAN  # noqa: E402
 
 from seawatch.pointcloud import (  # noqa: E402
@@ -76,11 +75,11 @@ def main():
     world = World(build_preset("harbor", 0))
     rc = world.config.sensor("radar")
     sweep = MarineRadarSimulator(world, rc).measure(5.0)[0].message
-    rdet = RadarObstacleDetector(radar_processing_from_sensor(rc))
+    rdet = RadarObstacleDetector(world.config.processing.marine_radar_for(rc))
     rt = best(lambda: rdet.run(sweep), repeat=5)
     res = rdet.run(sweep)
     print(f"radar sweep {sweep.intensities.shape} harbor: {rt:.1f} ms "
-          f"({res.counts['input']} points, {len(res.detections)} detections)")
+          f"({res.counts['cfar']} CFAR cells, {len(res.detections)} detections)")
 
 
 if __name__ == "__main__":

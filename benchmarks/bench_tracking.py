@@ -1,4 +1,7 @@
-"""One tracker update with 200 confirmed tracks and 200 detections: seawatch vs Stone Soup.
+"""One tracker update with 200 confirmed tracks and 200 detections: seawatch (GNN and the
+existence/IPDA tracker) vs Stone Soup's GNN on the same input, in the same run. (Stone Soup
+1.9's JPDA with a PDAHypothesiser did not finish one such update in 2.5 minutes here, so it is
+not run.)
 
 Run: ``.venv/bin/python benchmarks/bench_tracking.py`` (Stone Soup optional: pip install stonesoup).
 """
@@ -9,9 +12,10 @@ import time
 
 import numpy as np
 
-from seawatch.tracking import Scan, SensorModelConfig, Tracker, TrackerConfig
+from seawatch.tracking import Scan, SensorModelConfig, TrackerConfig, make_tracker
 
 N = 200
+CLUTTER_PER_M2 = 1e-5  # the existence tracker's clutter density
 S = 1_000_000_000
 
 
@@ -22,20 +26,21 @@ def scene(seed=0):
     return pos, vel, rng
 
 
-def seawatch_tracker(pos, vel, rng, extent_radius_m=0.0):
-    model = SensorModelConfig(position_sigma_m=1.0, extent_radius_m=extent_radius_m)
-    tr = Tracker.from_config(TrackerConfig(sensors={"lidar": model}))
+def seawatch_tracker(pos, vel, rng, extent_radius_m=0.0, kind="gnn"):
+    model = SensorModelConfig(position_sigma_m=1.0, extent_radius_m=extent_radius_m,
+                              clutter_density=[CLUTTER_PER_M2])
+    tr = make_tracker(TrackerConfig(sensors={"lidar": model}, kind=kind))
     for k in range(5):
         tr.update(Scan(k * S, "lidar", pos + vel * k + rng.normal(0, 1, pos.shape)))
     assert len(tr.confirmed_tracks()) >= 0.95 * N
     return tr
 
 
-def bench_seawatch(repeats=20, extent_radius_m=0.0):
+def bench_seawatch(repeats=20, extent_radius_m=0.0, kind="gnn"):
     pos, vel, rng = scene()
     times = []
     for r in range(repeats):
-        tr = seawatch_tracker(pos, vel, np.random.default_rng(r), extent_radius_m)
+        tr = seawatch_tracker(pos, vel, np.random.default_rng(r), extent_radius_m, kind)
         scan = Scan(5 * S, "lidar", pos + vel * 5 + rng.normal(0, 1, pos.shape))
         t0 = time.perf_counter()
         tr.update(scan)
@@ -87,6 +92,8 @@ def bench_stonesoup(repeats=5):
 if __name__ == "__main__":
     ours = bench_seawatch()
     print(f"seawatch: one update, {N} tracks x {N} detections: {ours * 1e3:.2f} ms (median)")
+    ipda = bench_seawatch(kind="ipda")
+    print(f"seawatch existence (IPDA) tracker: {ipda * 1e3:.2f} ms (median)")
     extent = bench_seawatch(extent_radius_m=30.0)
     print(f"seawatch with extent_radius_m=30 (Autoferry lidar): {extent * 1e3:.2f} ms "
           f"(ratio to the default {extent / ours:.2f})")
@@ -96,4 +103,5 @@ if __name__ == "__main__":
         print(f"Stone Soup not installed ({exc}); pip install stonesoup")
     else:
         print(f"Stone Soup GNN (Mahalanobis, 2D assignment): {theirs * 1e3:.1f} ms (median)")
-        print(f"ratio Stone Soup / seawatch: {theirs / ours:.0f}x")
+        print(f"ratio Stone Soup / seawatch: {theirs / ours:.0f}x; Stone Soup GNN / seawatch IPDA: "
+              f"{theirs / ipda:.0f}x")

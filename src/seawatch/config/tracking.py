@@ -29,6 +29,7 @@ from seawatch.config.base import (
 )
 
 __all__ = [
+    "ExistenceSettings",
     "SensorModelConfig",
     "TrackerConfig",
     "FusionConfig",
@@ -78,10 +79,46 @@ class _SensorModelFields(StrictModel):
         100.0, description="range prior of a track started from a bearing-only detection"
     )
     initial_range_sigma_m: PositiveFloat = 50.0
+    # -- the existence (IPDA) tracker's sensor model; the GNN tracker ignores these ----------
+    range_bands_m: list[PositiveFloat] = Field(
+        default_factory=list,
+        description="upper edges (m, increasing) of the range bands of detection_probability "
+        "and clutter_density; the last band runs to max_range_m",
+    )
+    detection_probability: list[Annotated[float, Field(ge=0, lt=1)]] = Field(
+        default_factory=lambda: [0.9],
+        description="per range band: probability that a target there gives a detection in a "
+        "scan (existence tracker; one more value than range_bands_m)",
+    )
+    clutter_density: list[PositiveFloat] = Field(
+        default_factory=lambda: [1.0e-4],
+        description="per range band: false detections per scan per unit of measurement space "
+        "(1/m^2 for positions, 1/rad for bearings: bearing sensors use the first value)",
+    )
+    scan_clutter: bool = Field(
+        False,
+        description="existence tracker: the clutter density is at least the scan's own count of "
+        "detections per unit of measurement space (the non-parametric PDA's m / V; V = 2 pi rad "
+        "for bearings, the disc of max_range_m for positions), for sensors whose clutter "
+        "changes from recording to recording (cameras)",
+    )
 
     @property
     def bearing_sigma(self) -> float:
         return math.radians(self.bearing_sigma_deg)
+
+    @model_validator(mode="after")
+    def _bands(self):
+        bands = self.range_bands_m
+        if any(b >= a for a, b in zip(bands[1:], bands[:-1], strict=False)):
+            raise ValueError(f"range_bands_m must increase: {bands}")
+        for name in ("detection_probability", "clutter_density"):
+            if len(getattr(self, name)) != len(bands) + 1:
+                raise ValueError(
+                    f"{name} needs {len(bands) + 1} values (one per range band of "
+                    f"range_bands_m={bands}), got {len(getattr(self, name))}"
+                )
+        return self
 
 
 class SensorModelConfig(_SensorModelFields):
@@ -95,9 +132,52 @@ class SensorModelConfig(_SensorModelFields):
     max_range_m: PositiveFloat = Field(1.0e4, description="detections farther away are dropped")
 
 
+class ExistenceSettings(StrictModel):
+    """The existence (IPDA) tracker's track management (:mod:`seawatch.tracking.existence`)."""
+
+    birth_density: PositiveFloat = Field(
+        1.0e-5,
+        description="new targets per scan per m^2 of an initiating sensor's view: a new track's "
+        "existence probability is birth / (birth + clutter density at its detection)",
+    )
+    confirm_existence: float = Field(
+        0.5, gt=0, lt=1,
+        description="a track is confirmed (reported) while its existence probability is at "
+        "least this; 0.5 is the GOSPA (alpha = 2) break-even of a false and a missed target",
+    )
+    delete_existence: float = Field(
+        0.01, gt=0, lt=1, description="a track is deleted when its existence probability falls below"
+    )
+    survival_per_s: float = Field(
+        0.99, gt=0, le=1, description="probability that a target still exists one second later"
+    )
+    clutter_map: bool = Field(
+        False,
+        description="where parameters are estimated from recordings of the same place (the "
+        "Autoferry runner), also estimate and use a clutter map per position sensor (measured "
+        "on Autoferry: no gain, docs/tracking.md)",
+    )
+
+    @model_validator(mode="after")
+    def _thresholds(self):
+        if self.delete_existence >= self.confirm_existence:
+            raise ValueError(
+                f"delete_existence ({self.delete_existence}) must be below confirm_existence "
+                f"({self.confirm_existence})"
+            )
+        return self
+
+
 class TrackerSettings(StrictModel):
     """The settings of :class:`TrackerConfig` that every per-sensor tracker of a run shares."""
 
+    kind: Literal["gnn", "ipda"] = Field(
+        "gnn",
+        description="gnn: M-of-N GNN tracker (seawatch.tracking.tracker); ipda: existence-based "
+        "tracker (seawatch.tracking.existence) with the sensors' detection probability and "
+        "clutter density",
+    )
+    existence: ExistenceSettings = ExistenceSettings()
     process_noise_mps2: PositiveFloat = Field(
         0.5, description="sqrt of the white-acceleration spectral density q, m/s^2/sqrt(Hz)"
     )

@@ -47,9 +47,11 @@ __all__ = [
     "TargetTruth",
     "autoferry_fusion_config",
     "autoferry_tracker_config",
+    "autoferry_tracking",
     "list_scenarios",
     "load_scenario",
     "PIREN_LLA",
+    "tracker_config",
 ]
 
 AUTOFERRY_SENSORS = {1: "lidar", 2: "radar", 3: "ir", 4: "eo"}
@@ -171,10 +173,15 @@ def autoferry_tracking() -> TrackingConfig:
     return load_tracking_config("autoferry")
 
 
+def tracker_config(tracking: TrackingConfig, sensors: list[str]) -> TrackerConfig:
+    """The tracker settings of ``tracking`` for Autoferry ``sensors``, through the same mapping
+    as ``seawatch run`` (:meth:`TrackingConfig.tracker_config`)."""
+    return tracking.tracker_config({s: (SENSOR_TYPES[s], None) for s in sensors})
+
+
 def autoferry_tracker_config(sensors: list[str]) -> TrackerConfig:
-    """Tracker settings for the milliAmpere sensors (noise from the data's residuals), through the
-    same mapping as ``seawatch run`` (:meth:`TrackingConfig.tracker_config`)."""
-    return autoferry_tracking().tracker_config({s: (SENSOR_TYPES[s], None) for s in sensors})
+    """Tracker settings for the milliAmpere sensors (the shipped preset)."""
+    return tracker_config(autoferry_tracking(), sensors)
 
 
 def autoferry_fusion_config() -> FusionConfig:

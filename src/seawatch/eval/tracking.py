@@ -1,5 +1,7 @@
 """Tracking evaluation on the Autoferry dataset: every sensor alone, phase-two fusion,
-single-stage multi-sensor tracking (and, in :mod:`seawatch.eval.stonesoup_peer`, a Stone Soup GNN).
+single-stage multi-sensor tracking, the existence (IPDA) tracker (and, in
+:mod:`seawatch.eval.stonesoup_peer`, a Stone Soup GNN); leave-one-scenario-out selection of each
+mode's hand-chosen settings (:func:`evaluate_loso`, grids in :data:`LOSO_GRIDS`).
 
 Scoring (module :mod:`seawatch.eval.metrics`) happens at every distinct ground-truth time; the
 trackers' confirmed tracks (or the fused obstacles) are predicted from their last update to
@@ -14,22 +16,30 @@ from pathlib import Path
 
 import numpy as np
 
-from seawatch.config.tracking import FusionConfig
+from seawatch.config.tracking import FusionConfig, TrackingConfig, load_tracking_config
 from seawatch.datasets.autoferry import (
     POSITION_SENSORS,
     AutoferryScenario,
-    autoferry_fusion_config,
     autoferry_tracker_config,
+    autoferry_tracking,
     list_scenarios,
     load_scenario,
+    tracker_config,
 )
 from seawatch.eval.metrics import TrackScorer
 from seawatch.geometry.angles import wrap_angle
+from seawatch.tracking.existence import ExistenceTracker
 from seawatch.tracking.track_fusion import TrackFusion
-from seawatch.tracking.tracker import Tracker
+from seawatch.tracking.tracker import Tracker, make_tracker
 
 __all__ = [
+    "LOSO_GRIDS",
+    "MODES",
+    "apply_candidate",
     "detection_precision_recall",
+    "evaluate_loso",
+    "fit_existence",
+    "grid_candidates",
     "track_hit_rates",
     "evaluate_autoferry",
     "run_scenario",
@@ -37,6 +47,10 @@ __all__ = [
 ]
 
 GOSPA_C_M = 20.0
+#: phase_one: each sensor alone; phase_two: per-sensor trackers + track fusion; single_stage:
+#: one GNN tracker over all sensors; ipda: one existence tracker over all sensors; stonesoup:
+#: Stone Soup's GNN over all sensors
+MODES = ("phase_one", "phase_two", "single_stage", "ipda", "stonesoup")
 BEARING_MATCH_RAD = np.radians(3.0)
 
 
@@ -50,10 +64,19 @@ def truth_table(scenario: AutoferryScenario):
     return stamps, table
 
 
-def _estimator(scenario, sensors, mode, fusion_config):
-    """Returns ``(process(scan), estimates(stamp) -> {id: xy})`` for one mode."""
-    if mode in ("single_stage", "phase_one"):
-        tracker = Tracker.from_config(autoferry_tracker_config(sensors), name="+".join(sensors))
+def _estimator(scenario, sensors, mode, fusion_config, tracking=None, stonesoup=None, clutter_maps=None):
+    """Returns ``(process(scan), estimates(stamp) -> {id: xy})`` for one mode; ``tracking``:
+    the settings (default: the shipped preset), ``stonesoup``: keywords of the Stone Soup peer,
+    ``clutter_maps``: the existence tracker's (``ipda``)."""
+    if tracking is None:  # the shipped presets: the existence tracker's estimated parameters
+        tracking = load_tracking_config("autoferry_ipda") if mode == "ipda" else autoferry_tracking()
+    if mode in ("single_stage", "phase_one", "ipda"):
+        config = tracker_config(tracking, sensors)
+        if mode == "ipda":
+            tracker = ExistenceTracker(config, name="+".join(sensors), clutter_maps=clutter_maps)
+        else:
+            kind = "gnn" if mode == "single_stage" else config.kind
+            tracker = make_tracker(config.model_copy(update={"kind": kind}), name="+".join(sensors))
 
         def process(scan):
             tracker.update(scan)
@@ -63,8 +86,8 @@ def _estimator(scenario, sensors, mode, fusion_config):
 
         return process, estimates
     if mode == "phase_two":
-        trackers = {s: Tracker.from_config(autoferry_tracker_config([s]), name=s) for s in sensors}
-        fusion = TrackFusion(fusion_config or autoferry_fusion_config(), POSITION_SENSORS & set(sensors))
+        trackers = {s: make_tracker(tracker_config(tracking, [s]), name=s) for s in sensors}
+        fusion = TrackFusion(fusion_config or tracking.fusion, POSITION_SENSORS & set(sensors))
 
         def process(scan):
             trackers[scan.sensor].update(scan)
@@ -77,9 +100,9 @@ def _estimator(scenario, sensors, mode, fusion_config):
     if mode == "stonesoup":
         from seawatch.eval.stonesoup_peer import StoneSoupGNN
 
-        tracker = StoneSoupGNN(autoferry_tracker_config(sensors))
-        return tracker.process, tracker.estimates
-    raise ValueError(f"unknown mode {mode!r}")
+        peer = StoneSoupGNN(tracker_config(tracking, sensors), **(stonesoup or {}))
+        return peer.process, peer.estimates
+    raise ValueError(f"unknown mode {mode!r} (known: {', '.join(MODES)})")
 
 
 def run_scenario(
@@ -88,12 +111,15 @@ def run_scenario(
     mode: str = "phase_two",
     fusion_config: FusionConfig | None = None,
     on_estimate: Callable | None = None,
+    tracking: TrackingConfig | None = None,
+    stonesoup: dict | None = None,
+    clutter_maps: dict | None = None,
 ) -> dict:
     """Run one mode on one scenario and score it; ``on_estimate(stamp, {id: xy})`` sees every
-    scored estimate set (for --save-tracks)."""
+    scored estimate set (for --save-tracks); ``tracking`` replaces the shipped settings."""
     if len(sensors) == 1 and mode == "phase_two":
         mode = "phase_one"
-    process, estimates = _estimator(scenario, sensors, mode, fusion_config)
+    process, estimates = _estimator(scenario, sensors, mode, fusion_config, tracking, stonesoup, clutter_maps)
     stamps, truths = truth_table(scenario)
     scorer = TrackScorer(c=GOSPA_C_M, p=2.0)
     k = 0
@@ -216,3 +242,123 @@ def evaluate_autoferry(
                         on_estimate(_s, _sens, _m, stamp, est)
                 results.append(run_scenario(scenario, sensors, mode, fusion_config, cb))
     return results
+
+
+# -- leave-one-scenario-out ----------------------------------------------------------------------
+
+#: the hand-chosen settings of each mode and the values leave-one-scenario-out chooses among
+#: (everything else: the shipped preset; the existence tracker's sensor parameters estimated)
+LOSO_GRIDS: dict[str, dict[str, dict[str, list]]] = {
+    "phase_one": {"tracker": {"confirm_hits": [2, 3, 4], "delete_after_misses": [3, 5, 8]}},
+    "single_stage": {"tracker": {"confirm_hits": [2, 3, 4], "delete_after_misses": [3, 5, 8]}},
+    "phase_two": {"fusion": {"prior_existence_probability": [0.25, 0.35, 0.5],
+                             "max_track_misses": [0, 1, 2]}},
+    "stonesoup": {"stonesoup": {"confirm_points": [2, 3, 4]},
+                  "tracker": {"delete_after_misses": [3, 5, 8]}},
+    "ipda": {"existence": {"birth_density": [1e-8, 1e-7, 1e-6],
+                           "confirm_existence": [0.5, 0.7, 0.9]}},
+}
+
+
+def grid_candidates(grid: dict[str, dict[str, list]]) -> list[dict[str, dict]]:
+    """Every combination of a LOSO grid, as ``{section: {field: value}}``."""
+    import itertools
+
+    keys = [(sec, name) for sec, fields in grid.items() for name in fields]
+    out = []
+    for values in itertools.product(*(grid[sec][name] for sec, name in keys)):
+        cand: dict[str, dict] = {}
+        for (sec, name), v in zip(keys, values, strict=True):
+            cand.setdefault(sec, {})[name] = v
+        out.append(cand)
+    return out
+
+
+def apply_candidate(tracking: TrackingConfig, candidate: dict) -> tuple[TrackingConfig, dict]:
+    """``tracking`` with a candidate's tracker / existence / fusion fields replaced (validated),
+    and the Stone Soup peer's keywords."""
+    data = tracking.model_dump()
+    data["tracker"].update(candidate.get("tracker", {}))
+    data["tracker"]["existence"].update(candidate.get("existence", {}))
+    data["fusion"].update(candidate.get("fusion", {}))
+    from seawatch.config.base import ConfigError, validate_model
+
+    tracking = validate_model(TrackingConfig, data, f"LOSO candidate {candidate}", ConfigError)
+    return tracking, dict(candidate.get("stonesoup", {}))
+
+
+#: (detection probability, clutter density) the estimation starts from, per measurement kind
+ESTIMATION_START = {"position": (0.9, 1.0e-4), "bearing": (0.5, 1.0), "bearing_range": (0.5, 1.0e-2)}
+
+
+def fit_existence(
+    scenarios: list[AutoferryScenario], tracking: TrackingConfig, sensors: list[str]
+) -> tuple[TrackingConfig, dict]:
+    """``tracking`` with the existence tracker's per-sensor parameters estimated on
+    ``scenarios`` (their detections only; :func:`seawatch.tracking.estimation.estimate_sensor_parameters`),
+    and the position sensors' clutter maps (empty unless ``tracker.existence.clutter_map``)."""
+    from seawatch.config.tracking import SensorTrackingConfig
+    from seawatch.tracking.estimation import estimate_sensor_parameters
+
+    config = tracker_config(tracking, sensors).model_copy(update={"kind": "ipda"})
+    start = {}
+    for name in sensors:  # a generic start, so that no fold starts from estimates of all four
+        cfg = config.sensor(name)
+        pd, lam = ESTIMATION_START[cfg.measurement]
+        bands = len(cfg.range_bands_m) + 1
+        start[name] = cfg.model_copy(update={"detection_probability": [pd] * bands,
+                                             "clutter_density": [lam] * bands})
+    config = config.model_copy(update={"sensors": start})
+    recordings = [[scan for scan in s.scans if scan.sensor in sensors] for s in scenarios]
+    fitted, _, maps = estimate_sensor_parameters(
+        recordings, config, maps=tracking.tracker.existence.clutter_map
+    )
+    models = {**tracking.sensors}
+    for name in sensors:
+        models[name] = SensorTrackingConfig(**fitted.sensor(name).model_dump())
+    return tracking.model_copy(update={"sensors": models}), maps
+
+
+def _choose(scores: dict[int, dict[str, float]], names: list[str]) -> int:
+    """The candidate with the smallest mean GOSPA over ``names`` (ties: the first)."""
+    return min(scores, key=lambda c: float(np.mean([scores[c][n] for n in names])))
+
+
+def evaluate_loso(
+    root: Path, mode: str, sensors: list[str], grid: dict | None = None
+) -> list[dict]:
+    """Leave-one-scenario-out: each scenario scored with the candidate (of ``LOSO_GRIDS[mode]``)
+    of the smallest mean GOSPA on the others -- and, for ``ipda``, sensor parameters
+    estimated on the others; plus the in-sample figure (chosen and estimated on all).
+    One row per scenario: ``loso_*`` and ``in_sample_*`` GOSPA parts, the chosen settings."""
+    scenarios = [load_scenario(f) for f in list_scenarios(Path(root))]
+    names = [s.name for s in scenarios]
+    candidates = grid_candidates(grid if grid is not None else LOSO_GRIDS[mode])
+    preset = autoferry_tracking()
+
+    def score_all(fit: tuple[TrackingConfig, dict], on: list[AutoferryScenario]) -> dict[int, dict[str, dict]]:
+        out: dict[int, dict[str, dict]] = {}
+        for c, cand in enumerate(candidates):
+            tracking, peer = apply_candidate(fit[0], cand)
+            out[c] = {s.name: run_scenario(s, sensors, mode, tracking=tracking, stonesoup=peer,
+                                           clutter_maps=fit[1]) for s in on}
+        return out
+
+    def gospa(table: dict[int, dict[str, dict]]) -> dict[int, dict[str, float]]:
+        return {c: {n: r["gospa_mean"] for n, r in row.items()} for c, row in table.items()}
+
+    fitted = mode == "ipda"
+    full = score_all(fit_existence(scenarios, preset, sensors) if fitted else (preset, {}), scenarios)
+    best_all = _choose(gospa(full), names)
+    rows = []
+    for held in scenarios:
+        dev = [s for s in scenarios if s is not held]
+        table = score_all(fit_existence(dev, preset, sensors), scenarios) if fitted else full
+        chosen = _choose(gospa(table), [s.name for s in dev])
+        loso, ins = table[chosen][held.name], full[best_all][held.name]
+        row = {"scenario": held.name, "sensors": ",".join(sensors), "mode": mode,
+               "chosen": candidates[chosen], "in_sample_chosen": candidates[best_all]}
+        for key in ("gospa_mean", "gospa_localisation", "gospa_missed", "gospa_false", "false_tracks", "coverage"):
+            row[f"loso_{key}"], row[f"in_sample_{key}"] = loso[key], ins[key]
+        rows.append(row)
+    return rows

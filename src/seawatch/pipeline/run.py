@@ -185,14 +185,14 @@ class Run:
 
     def _trackers(self) -> None:
         from seawatch.tracking.track_fusion import TrackFusion
-        from seawatch.tracking.tracker import Tracker
+        from seawatch.tracking.tracker import make_tracker
 
         tracking = self.config.tracking
         self.trackers = {}
         for name in self.chains:
             sensor = self.config.sensor(name)
             tracker_config = tracking.tracker_config({name: (sensor.type, getattr(sensor, "max_range_m", None))})
-            self.trackers[name] = Tracker(tracker_config, name=name)
+            self.trackers[name] = make_tracker(tracker_config, name=name)  # tracking.tracker.kind: gnn | ipda
         ranging = {name for name, chain in self.chains.items() if chain.ranging}
         self.fusion = TrackFusion(tracking.fusion, position_sensors=ranging,
                                   process_noise_mps2=tracking.tracker.process_noise_mps2)

@@ -1,5 +1,6 @@
 """Tracking: motion/measurement models, costs, gating and GNN association, the per-sensor /
-single-stage :class:`Tracker` (phase one) built from Stone Soup-style components
+single-stage :class:`Tracker` (phase one), the existence-based
+:class:`ExistenceTracker` (IPDA) built from Stone Soup-style components
 (:mod:`seawatch.tracking.base`) and track-to-track fusion (:class:`TrackFusion`, phase two)
 of the asv_perception paper, sec. III.C. See docs/tracking.md.
 """
@@ -26,6 +27,7 @@ from seawatch.tracking.base import (
 )
 from seawatch.tracking.costs import COSTS
 from seawatch.tracking.deleter import MissOrCovarianceDeleter
+from seawatch.tracking.existence import ExistenceTracker
 from seawatch.tracking.hypothesiser import GatedHypothesiser
 from seawatch.tracking.initiator import MofNInitiator
 from seawatch.tracking.models import (
@@ -45,7 +47,7 @@ from seawatch.tracking.track_fusion import (
     covariance_intersection,
     rts_smooth,
 )
-from seawatch.tracking.tracker import Tracker
+from seawatch.tracking.tracker import Tracker, make_tracker
 from seawatch.tracking.updater import KalmanUpdater
 
 __all__ = [
@@ -56,6 +58,7 @@ __all__ = [
     "ConstantVelocity",
     "DataAssociator",
     "Deleter",
+    "ExistenceTracker",
     "FusedObstacle",
     "FusionConfig",
     "GNNAssociator",
@@ -86,6 +89,7 @@ __all__ = [
     "gate",
     "gnn_assign",
     "kalman_update",
+    "make_tracker",
     "measurement_model",
     "prepare_scan",
     "rts_smooth",

@@ -107,6 +107,7 @@ class TrackState:
     last_hit_ns: int | None = None
     yaw: float | None = None
     boxes: deque[FloatArray] = field(default_factory=_boxes)
+    existence: float = 1.0  # the existence tracker's probability (the GNN tracker keeps 1.0)
 
     @property
     def label(self) -> tuple[str, float]:

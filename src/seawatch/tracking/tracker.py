@@ -45,6 +45,7 @@ from seawatch.tracking.base import (
     Updater,
 )
 from seawatch.tracking.deleter import MissOrCovarianceDeleter
+from seawatch.tracking.existence import ExistenceTracker
 from seawatch.tracking.hypothesiser import GatedHypothesiser
 from seawatch.tracking.initiator import MofNInitiator
 from seawatch.tracking.models import ConstantVelocity, measurement_model
@@ -54,7 +55,7 @@ from seawatch.tracking.state import SensorTrack, TrackState, to_track_message
 from seawatch.tracking.updater import KalmanUpdater
 from seawatch.types import Track
 
-__all__ = ["Scan", "SensorTrack", "TrackState", "Tracker", "measurement_model"]
+__all__ = ["Scan", "SensorTrack", "TrackState", "Tracker", "make_tracker", "measurement_model"]
 
 
 class Tracker:
@@ -191,3 +192,13 @@ class Tracker:
     def confirmed_tracks(self) -> list[Track]:
         """The confirmed tracks as :class:`seawatch.types.Track` messages."""
         return [to_track_message(t, self.name, self.frame_id) for t in self._confirmed()]
+
+
+def make_tracker(
+    config: TrackerConfig, name: str = "tracker", frame_id: str = "map"
+) -> Tracker | ExistenceTracker:
+    """The tracker ``config.kind`` names: ``gnn`` (:class:`Tracker`) or ``ipda``
+    (:class:`~seawatch.tracking.existence.ExistenceTracker`)."""
+    if config.kind == "ipda":
+        return ExistenceTracker(config, name=name, frame_id=frame_id)
+    return Tracker(config, name=name, frame_id=frame_id)

@@ -131,6 +131,13 @@ def _train_segmenter(i: Inputs) -> list[str]:
             "--work", str(i.tmp / "seg-work"), "--cache", str(i.tmp / "seg-cache")]
 
 
+def _train_detector(i: Inputs) -> list[str]:
+    pytest.importorskip("torch")  # the train extra (CI installs no torch)
+    return ["--simulate", "gate", "--weathers", "sunny", "--seeds", "1", "--frames", "3", "--val-seeds", "",
+            "--epochs", "1", "--steps", "1", "--batch", "2", "--patch", "64", "--out", str(i.tmp / "det.onnx"),
+            "--cache", str(i.tmp / "det-cache")]
+
+
 # command -> (its arguments besides --json, the parts of its "JSON keys" checked)
 CASES: dict[str, tuple[Callable[[Inputs], list[str]], tuple[str, ...]]] = {
     "version": (lambda i: [], ("",)),
@@ -165,6 +172,7 @@ CASES: dict[str, tuple[Callable[[Inputs], list[str]], tuple[str, ...]]] = {
     "train horizon-svm": (lambda i: ["--simulate", "open-sea", "--weathers", "sunny", "--seeds", "1001", "--frames",
                                      "1", "--sim-samples-per-image", "200", "--out", str(i.tmp / "svm.json")], ("",)),
     "train segmenter": (_train_segmenter, ("",)),
+    "train detector": (_train_detector, ("",)),
 }
 
 

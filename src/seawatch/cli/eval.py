@@ -4,7 +4,8 @@
 * ``pointcloud``: precision, recall and centroid RMSE of lidar/radar obstacles per range band;
 * ``horizon``: sea-sky line detectors on simulated frames, a bag or labelled images;
 * ``detection``: AP, precision/recall and range error of the camera detector;
-* ``detection-tables``: the markdown tables of ``docs/camera-detection.md`` from saved results.
+* ``detection-tables``: the markdown tables of ``docs/camera-detection.md`` from saved results;
+* ``segmentation``: water / sky / obstacle IoU and water-edge error of the segmenter.
 """
 
 from __future__ import annotations
@@ -69,12 +70,26 @@ def _track_writer(handle):
     return on_estimate
 
 
+def _print_loso(root: Path, sets: list[list[str]], modes: list[str], as_json: bool) -> None:
+    """``eval tracking --loso``: the leave-one-scenario-out rows of every sensor set and mode."""
+    from seawatch.eval.tracking import evaluate_loso
+
+    start = time.perf_counter()
+    rows = [row for sens in sets for mode in (modes if len(sens) > 1 else ["phase_one"])
+            for row in evaluate_loso(root, mode, sens)]
+    if as_json:
+        print_json({"loso": rows, "elapsed_s": time.perf_counter() - start}, indent=1)
+        return
+    print_table(rows, ["scenario", "sensors", "mode", "loso_gospa_mean", "in_sample_gospa_mean", "chosen"],
+                spec=".2f", missing=None, title="Autoferry leave-one-scenario-out GOSPA (c=20 m, p=2, alpha=2)")
+
+
 @eval_app.command("tracking")
 def tracking(
     autoferry: Path | None = typer.Option(None, help="Autoferry dataset folder (scenarioN/ inside)"),
     bag: Path | None = typer.Option(None, help="simulated bag (not yet supported)"),
     sensors: str = typer.Option("lidar,radar,eo,ir", help="comma-separated sensors to fuse"),
-    modes: str = typer.Option("phase_two,single_stage", help="phase_two, single_stage, stonesoup"),
+    modes: str = typer.Option("phase_two,single_stage", help="phase_two, single_stage, ipda, stonesoup"),
     each_sensor: bool = typer.Option(True, help="also score every sensor alone"),
     as_json: bool = typer.Option(False, "--json", help="print JSON instead of a table"),
     save_tracks: Path | None = typer.Option(None, help="write every scored estimate (JSON lines)"),
@@ -83,6 +98,9 @@ def tracking(
         help="JSON object of FusionConfig fields that replace the Autoferry phase-two settings "
         "(a sensitivity sweep), e.g. '{\"prior_existence_probability\": 0.4}'",
     ),
+    loso: bool = typer.Option(
+        False, help="leave-one-scenario-out: each scenario scored with the settings chosen on the "
+        "others (seawatch.eval.tracking.LOSO_GRIDS), beside the in-sample figure"),
 ) -> None:
     """GOSPA/OSPA, breaks, switches, false tracks, RMSE and coverage per scenario.
 
@@ -99,6 +117,9 @@ def tracking(
 
     fusion_config = _fusion_override(fusion_override) if fusion_override else None
     sets = _sensor_sets(sensors, each_sensor)
+    if loso:
+        _print_loso(autoferry, sets, modes.split(","), as_json)
+        return
     with save_tracks.open("w") if save_tracks else nullcontext() as handle:
         start = time.perf_counter()
         results = evaluate_autoferry(autoferry, sets, modes.split(","), fusion_config,
@@ -205,7 +226,7 @@ def _honest_samples(samples, model, simulate, seed, source) -> tuple[list, int]:
 
 @eval_app.command("horizon")
 def eval_horizon(
-    method: str = typer.Option("gradient", help="ettinger, svm, imu, gradient, hough, or imu+METHOD (fused)"),
+    method: str = typer.Option("gradient", help="ettinger, svm, imu, gradient, hough, segment, or imu+METHOD (fused)"),
     simulate: str = typer.Option(None, help="scenario preset to render (e.g. open-sea)"),
     frames: int = typer.Option(20, help="frames to render with --simulate"),
     weather: str = typer.Option("sunny", help="sunny, cloudy, rainy, fog"),
@@ -311,8 +332,8 @@ def markdown_rows(run: str, result: dict) -> dict[str, list[str]]:
 def _check_detection_options(weather, detector, horizon, bag, sea_state) -> None:
     if weather is not None and weather not in ("sunny", "cloudy", "rainy", "fog"):
         fail(f"eval detection: unknown weather {weather!r}")
-    if detector not in ("classical", "flow"):
-        fail(f"eval detection: unknown detector {detector!r} (classical or flow)")
+    if detector not in ("classical", "flow", "learned", "blob"):
+        fail(f"eval detection: unknown detector {detector!r} (classical, flow, learned or blob)")
     if horizon not in ("imu", "image"):
         fail(f"eval detection: unknown horizon {horizon!r} (imu or image)")
     if bag is not None:
@@ -395,7 +416,9 @@ def detection(
     coco: Path | None = typer.Option(None, help="COCO-format labels"),
     bag: Path | None = typer.Option(None, help="recorded seawatch bag (camera frames + /truth/<camera>)"),
     camera: str | None = typer.Option(None, help="camera sensor of the bag (default: the first)"),
-    detector: str = typer.Option("classical", help="classical (three modes: eq32, no_eq32, water_search) or flow"),
+    detector: str = typer.Option("classical", help="classical (three modes: eq32, no_eq32, water_search), flow, "
+                                 "learned or blob (modes eq32, no_eq32)"),
+    model: Path | None = typer.Option(None, help="--detector learned: ONNX file (default: the packaged model)"),
     horizon: str = typer.Option("imu", help="imu: image line searched around the attitude prediction; image: "
                                             "the image alone"),
     attitude_sigma_deg: float = typer.Option(0.2, help="1-sigma attitude error assumed for the IMU horizon band"),
@@ -407,11 +430,23 @@ def detection(
     """AP50/AP35 per class and per range band, precision/recall, TP/FP, range error, with and without eq. 32.
 
     JSON keys: eq32, no_eq32, water_search (the classical detector's modes, each with frames,
-    n_truth, AP50, AP35, classes, bands, range_error); --detector flow: flow; --images with
-    --coco: water_search
+    n_truth, AP50, AP35, AP50_class_agnostic, classes, bands, range_error, fp_per_image,
+    ms_per_frame, null where not measured); --detector flow: flow; --detector learned or blob:
+    eq32, no_eq32 (same keys); --images with --coco: water_search (classical)
     """
     _check_detection_options(weather, detector, horizon, bag, sea_state)
-    if bag is not None:
+    if detector in ("learned", "blob"):
+        from seawatch.train.detector_eval import cli_detection
+
+        if not (bag is not None or simulate or (images is not None and coco is not None)):
+            fail("eval detection: give --simulate PRESET, --bag FILE or --images DIR --coco FILE")
+        try:
+            result = cli_detection(detector, model, simulate=simulate, frames=frames, seed=seed, weather=weather,
+                                   sea_state=sea_state, bag=bag, camera=camera, images=images, coco=coco,
+                                   horizon=horizon)
+        except (ValueError, FileNotFoundError) as exc:
+            fail(f"eval detection: {exc}")
+    elif bag is not None:
         result = _detect_bag(bag, camera, frames, detector, horizon, attitude_sigma_deg, window, every)
     elif simulate:
         result = _detect_simulated(simulate, frames, seed, weather, sea_state, detector, horizon,
@@ -422,6 +457,9 @@ def detection(
         result = {"water_search": evaluate_detections(coco_frames(images, coco))}
     else:
         fail("eval detection: give --simulate PRESET, --bag FILE or --images DIR --coco FILE")
+    for r in result.values():  # the keys every detector's result has
+        r.setdefault("fp_per_image", r.get("fp@AP50", 0) / max(r["frames"], 1))
+        r.setdefault("ms_per_frame", None)
     if as_json:
         print_json(result, indent=1, default=float)
     elif markdown is not None:
@@ -499,3 +537,50 @@ def detection_tables(
         print_json({"runs": list(named), "markdown": markdown})
     else:
         typer.echo(markdown)
+
+
+# -- segmentation ------------------------------------------------------------------------------
+
+
+@eval_app.command("segmentation")
+def segmentation(
+    images: Path = typer.Option(None, help="folder of images"),
+    masks: Path = typer.Option(None, help="folder of MaSTr1325 label PNGs (0 obstacle, 1 water, 2 sky; same stem)"),
+    simulate: str = typer.Option(None, help="scenario preset to render with its truth masks"),
+    frames: int = typer.Option(10, min=1, help="frames to render with --simulate"),
+    weather: str = typer.Option("sunny", help="sunny, cloudy, rainy, fog"),
+    sea_state: int = typer.Option(2, min=0, max=5),
+    time_of_day: str = typer.Option("day", help="day, dusk, night"),
+    seed: int = typer.Option(9001, help="scenario seed (keep it out of the segmenter's training seeds)"),
+    model: Path = typer.Option(None, help="segmenter ONNX file (default: the packaged model)"),
+    threads: int = typer.Option(1, min=1, help="ONNX Runtime threads"),
+    as_json: bool = JSON_OPTION,
+    per_image: bool = typer.Option(False, help="include per-image figures in the JSON"),
+) -> None:
+    """IoU per class and water-edge error of the segmenter on labelled images or simulated frames.
+
+    JSON keys: n, water_iou, sky_iou, obstacle_iou, water_edge_rmse_px, water_edge_rmse_frac, ms_per_image_median
+    """
+    from seawatch.camera.segment import Segmenter
+    from seawatch.eval.segmentation import evaluate_segmentation, labelled_pairs, simulated_pairs
+
+    if (images is None) != (masks is None) or (images is None) == (simulate is None):
+        fail("error: give --images with --masks, or --simulate PRESET")
+    try:
+        segmenter = Segmenter(model, threads=threads)
+        pairs = (labelled_pairs(images, masks) if images is not None
+                 else simulated_pairs(simulate, frames, seed, weather, sea_state, time_of_day))
+        result = evaluate_segmentation(pairs, segmenter)
+    except ValueError as exc:
+        fail(f"error: {exc}")
+    if simulate is not None:
+        result["source"] = {"simulate": simulate, "seed": seed, "weather": weather, "sea_state": sea_state,
+                            "time_of_day": time_of_day}
+    if not per_image:
+        result.pop("per_image", None)
+    if as_json:
+        print_json(result)
+        return
+    for key, value in result.items():
+        if key != "per_image":
+            typer.echo(f"{key}: {fmt(value, '.4g', missing=None)}")

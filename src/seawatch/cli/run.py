@@ -23,7 +23,7 @@ _DETECT_SCALE = typer.Option(None, "--detect-scale", help="image scale of the ca
                              "processing.camera.detect_scale, default 0.5)")
 _REFLECTION = typer.Option(None, "--reflection/--no-reflection", help="water-reflection removal (slow; "
                            "processing.camera.reflection_removal)")
-_HORIZON = typer.Option(None, "--horizon", help="horizon image method: gradient, ettinger, hough "
+_HORIZON = typer.Option(None, "--horizon", help="horizon image method: gradient, ettinger, hough, segment "
                         "(processing.camera.horizon_method)")
 _WORKERS = typer.Option(None, "--workers/--no-workers", help="bag reader and camera chain in child processes, or "
                         "all in one process (default: chosen from the machine's free cores)")

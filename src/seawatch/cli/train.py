@@ -4,6 +4,13 @@
   --frames N --look visible|thermal] --out model.json [--json]``: the SVM sea-sky line model
   (:mod:`seawatch.camera.horizon.svm`) from labelled images and / or simulated frames, written
   as JSON (the format and the commands of the shipped models: ``docs/horizon.md``).
+* ``seawatch train detector --out model.onnx [--coco DIR ...] [--hold-out VIDEOS] [--simulate PRESETS
+  --frames N] [--epochs E --steps S --seed K] [--json]``: the learned obstacle detector
+  (:mod:`seawatch.train.detector`; torch, the ``train`` extra), exported as ONNX (the shipped
+  model's command: ``docs/models/detector.md``).
+* ``seawatch train segmenter --out model.onnx [--simulate PRESETS --weathers W --seeds S --frames N]
+  [--steps S --batch B --seed K --max-wall-s T] [--json]``: the water / sky / obstacle segmenter
+  (:mod:`seawatch.train.segmenter`; torch), exported as ONNX (``docs/models/segmenter.md``).
 """
 
 from __future__ import annotations
@@ -17,7 +24,7 @@ from seawatch.cli._format import JSON_OPTION, fail, print_json, say
 
 __all__ = ["train_app"]
 
-train_app = typer.Typer(help="Train the learned models (horizon SVM).", no_args_is_help=True)
+train_app = typer.Typer(help="Train the learned models (horizon SVM, obstacle detector).", no_args_is_help=True)
 
 
 def _csv(text: str, kind=str) -> tuple:
@@ -85,3 +92,83 @@ def horizon_svm(
     else:
         say(f"wrote {out}: {modality} model from {len(labelled)} labelled images and {n_sim} simulated frames "
             f"in {result['wall_s']} s")
+
+
+@train_app.command("detector")
+def detector(
+    out: Path = typer.Option(..., help="ONNX model to write"),
+    coco: list[Path] = typer.Option([], help="COCO folder (coco.json + images); repeat for several"),
+    hold_out: str = typer.Option("", help="videos (file-name prefixes) of the COCO folders never trained on"),
+    simulate: str = typer.Option(None, help="scenario presets to render, comma-separated"),
+    weathers: str = typer.Option("sunny,cloudy,rainy,fog", help="weathers of the simulated frames"),
+    seeds: str = typer.Option("101,102,103", help="world seeds of the simulated frames (keep them out of evaluations)"),
+    frames: int = typer.Option(4, min=1, help="frames per preset, weather and seed"),
+    val_seeds: str = typer.Option("8001", help="seeds of the per-epoch simulated validation frames"),
+    epochs: int = typer.Option(15, min=1), steps: int = typer.Option(60, min=1, help="batches per epoch"),
+    batch: int = typer.Option(16, min=1), patch: int = typer.Option(320, min=64, help="training crop (px)"),
+    lr: float = typer.Option(3e-3, min=1e-6), seed: int = typer.Option(0, help="seed of every random draw"),
+    work: Path = typer.Option(None, help="checkpoint folder (default: OUT with suffix .work); resumed from"),
+    cache: Path = typer.Option(Path("/tmp/seawatch-detector-cache"), help="rendered simulator frames"),
+    resume: bool = typer.Option(True, help="resume from WORK/last.pt when it exists"),
+    json_out: bool = JSON_OPTION,
+) -> None:
+    """Train the learned obstacle detector and export it as ONNX.
+
+    JSON keys: out, real_frames, simulated_frames, held_out_frames, anchors, anchor_mean_iou, wall_s, last_epoch
+    """
+    try:
+        from seawatch.train.detector import train_detector
+    except ImportError as exc:
+        fail(f"error: training needs the train extra (pip install 'seawatch[train]'): {exc}")
+    try:
+        summary = train_detector(out, coco, _csv(hold_out), _csv(simulate) if simulate else (), _csv(weathers),
+                                 _csv(seeds, int), frames, _csv(val_seeds, int), epochs, steps, batch, patch, lr,
+                                 seed, work, cache, resume, log=say)
+    except ValueError as exc:
+        fail(f"error: {exc}")
+    if json_out:
+        print_json(summary)
+    else:
+        say(f"wrote {out}: {summary['real_frames']} real and {summary['simulated_frames']} simulated frames, "
+            f"{summary['wall_s']} s")
+
+
+@train_app.command("segmenter")
+def segmenter(
+    out: Path = typer.Option(..., help="ONNX model to write"),
+    simulate: str = typer.Option("gate,obstacle-field,circling,harbor,crossing,open-sea,floating-waste",
+                                 help="scenario presets to render, comma-separated"),
+    weathers: str = typer.Option("sunny,cloudy,rainy,fog", help="weathers of the simulated frames"),
+    seeds: str = typer.Option("2001,2002", help="world seeds of the training frames (keep them out of evaluations)"),
+    frames: int = typer.Option(8, min=1, help="frames per preset, weather and seed"),
+    val_seeds: str = typer.Option("8101", help="seeds of the validation frames logged at each checkpoint"),
+    steps: int = typer.Option(2600, min=1, help="batches"), batch: int = typer.Option(8, min=1),
+    width: int = typer.Option(256, min=32, help="input width (px; a multiple of 16)"),
+    height: int = typer.Option(192, min=32, help="input height (px; a multiple of 16)"),
+    lr: float = typer.Option(4e-3, min=1e-6), seed: int = typer.Option(0, help="seed of every random draw"),
+    max_wall_s: float = typer.Option(None, min=1, help="stop (and export) after this much training wall time"),
+    work: Path = typer.Option(None, help="checkpoint folder (default: OUT with suffix .work); resumed from"),
+    cache: Path = typer.Option(Path("/tmp/seawatch-segmenter-cache"), help="rendered simulator frames"),
+    resume: bool = typer.Option(True, help="resume from WORK/last.pt when it exists"),
+    json_out: bool = JSON_OPTION,
+) -> None:
+    """Train the water / sky / obstacle segmenter on simulated frames and export it as ONNX.
+
+    JSON keys: out, simulated_frames, validation_frames, parameters, steps, train_wall_s, wall_s, validation
+    """
+    try:
+        from seawatch.train.segmenter import train_segmenter
+    except ImportError as exc:
+        fail(f"error: training needs the train extra (pip install 'seawatch[train]'): {exc}")
+    if width % 16 or height % 16:
+        fail(f"error: --width and --height must be multiples of 16, got {width} x {height}")
+    try:
+        summary = train_segmenter(out, _csv(simulate), _csv(weathers), _csv(seeds, int), frames, _csv(val_seeds, int),
+                                  steps, batch, (height, width), lr, seed, work, cache, resume, max_wall_s, log=say)
+    except ValueError as exc:
+        fail(f"error: {exc}")
+    if json_out:
+        print_json(summary)
+    else:
+        say(f"wrote {out}: {summary['simulated_frames']} simulated frames, {summary['steps']} steps, "
+            f"{summary['wall_s']} s")

@@ -14,6 +14,8 @@ full-resolution image. Methods (one module each):
   strongest consistent edge, or the topmost sky/sea texture boundary above it (the classical
   default).
 * ``hough`` (:mod:`.hough`): the longest Hough segment (baseline).
+* ``segment`` (:mod:`.segment`): the water edge of the learned segmenter
+  (:mod:`seawatch.camera.segment`) fitted robustly (``segmenter=`` or ``segmentation=``).
 
 Bad inputs (NaN, tiny, wrong shape) raise :class:`~seawatch.camera.image.ImageError`; flat
 images (all black / white) give a result with zero confidence. :class:`HorizonFilter` smooths
@@ -31,6 +33,7 @@ from seawatch.camera.horizon.ettinger import detect_ettinger
 from seawatch.camera.horizon.gradient import detect_gradient
 from seawatch.camera.horizon.hough import detect_hough
 from seawatch.camera.horizon.imu import band_half_width_px, fuse_estimates, predict_imu
+from seawatch.camera.horizon.segment import detect_segment
 from seawatch.camera.horizon.svm import (
     SvmModel,
     detect_svm,
@@ -45,7 +48,7 @@ from seawatch.geometry.horizon import HorizonLine
 __all__ = ["METHODS", "HorizonEstimate", "HorizonFilter", "SvmModel", "detect_horizon", "image_digest",
            "modality_of", "shipped_model", "train_svm"]
 
-METHODS = ("ettinger", "svm", "imu", "gradient", "hough")
+METHODS = ("ettinger", "svm", "imu", "gradient", "hough", "segment")
 
 
 def _image_method(rgb, gray, method, band=None, **kwargs) -> HorizonEstimate:
@@ -58,6 +61,8 @@ def _image_method(rgb, gray, method, band=None, **kwargs) -> HorizonEstimate:
         return detect_gradient(gray, band=band, **kwargs)
     if method == "hough":
         return detect_hough(gray, **kwargs)
+    if method == "segment":
+        return detect_segment(rgb, band=band, **kwargs)
     if method == "svm":
         model = kwargs.pop("model", None)
         return detect_svm(rgb, model if model is not None else _shipped(modality_of(rgb)), band=band, **kwargs)
@@ -149,5 +154,5 @@ class HorizonFilter:
         return self._make(t1, v1, c1, estimate.method)
 
 
-__all__ += ["band_half_width_px", "detect_ettinger", "detect_gradient", "detect_hough", "detect_svm",
+__all__ += ["band_half_width_px", "detect_ettinger", "detect_gradient", "detect_hough", "detect_segment", "detect_svm",
             "fuse_estimates", "predict_imu"]

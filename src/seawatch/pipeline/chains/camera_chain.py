@@ -25,7 +25,9 @@ sec. III for the attitude-predicted horizon):
    WAM-V III.B) below the horizon;
 4. **detection**: :class:`~seawatch.camera.detect.ClassicalDetector` (water search below the
    horizon, the camera's self mask excluded, metric vessel rule from the mount height), optionally
-   on an image downscaled by ``detect_scale`` (boxes are mapped back to full resolution), then
+   on an image downscaled by ``detect_scale`` (boxes are mapped back to full resolution), or with
+   ``processing.camera.detector: learned`` the ONNX model of :mod:`seawatch.camera.detect.learned`
+   on the full frame (self mask applied to its boxes), then
    the sea-sky filter of WAM-V eq. 32 (:func:`~seawatch.camera.detect.sea_sky_filter`, its margin
    ``eq32_margin_px`` plus three sigma of the horizon line: the image method's error at the
    estimate's confidence, at most a third of the IMU prior's band);
@@ -71,7 +73,7 @@ __all__ = ["CameraChain", "CameraResult", "scale_horizon"]
 #: attitude uncertainty of the horizon prior when the nav state carries no covariance (rad)
 DEFAULT_ATTITUDE_SIGMA_RAD = math.radians(0.5)
 #: horizon methods that search a band around the attitude prior
-_BAND_METHODS = ("gradient", "ettinger", "svm")
+_BAND_METHODS = ("gradient", "ettinger", "svm", "segment")
 
 
 @dataclass
@@ -97,6 +99,7 @@ class CameraResult:
     degraded: str | None = None
     seconds: dict[str, float] = field(default_factory=dict)
     image: np.ndarray | None = None
+    rejected_boxes: int = 0  # boxes the segmenter found on water or sky (processing.camera.segment_refine_boxes)
 
 
 def scale_horizon(line: HorizonLine, s: float) -> HorizonLine:
@@ -127,8 +130,22 @@ class CameraChain:
         self.detector = ClassicalDetector(search="water", self_mask=mask, camera_height_m=self.height_m,
                                           fy_px=float(camera_config.fy) * s,
                                           min_area_px=max(4, round(12 * s * s)))
+        self.learned = None  # processing.camera.detector: learned (the classical one still gives the horizon sigma)
+        if self.options.detector == "learned":
+            from seawatch.camera.detect.learned import LearnedDetector
+
+            o = self.options
+            self.learned = LearnedDetector(o.learned_model, o.learned_score_threshold,
+                                           self_mask=camera_config.self_mask, input_size=o.learned_input_size,
+                                           classes=o.learned_classes)
         self.filter = HorizonFilter(int(camera_config.width))
         self._with_prior = False
+        o = self.options
+        self.segmenter = None  # one segmentation per frame serves the horizon and the mask uses
+        if o.horizon_method == "segment" or o.segment_refine_boxes or o.segment_unclassified:
+            from seawatch.camera.segment import shipped_segmenter
+
+            self.segmenter = shipped_segmenter(o.segment_model)
 
     def world_from_optical(self, nav: NavState | None):
         """Rotation of the optical frame in the level, heading-aligned frame (yaw left out)."""
@@ -146,11 +163,16 @@ class CameraChain:
         rgb = self._quality(frame, out, keep_image)
         if rgb is None:
             return out
-        found = self._horizon(rgb, nav, out)
+        seg = None
+        if self.segmenter is not None:
+            t0 = time.perf_counter()
+            seg = self.segmenter(rgb)
+            out.seconds["segment"] = time.perf_counter() - t0
+        found = self._horizon(rgb, nav, out, seg)
         if found is None:
             return out
         line, sigma_px, rot = found
-        self._detect(rgb, frame, line, sigma_px, rot, out)
+        self._detect(rgb, frame, line, sigma_px, rot, out, seg)
         return out
 
     def _quality(self, frame: CameraFrame, out: CameraResult, keep_image: bool) -> np.ndarray | None:
@@ -176,7 +198,7 @@ class CameraChain:
         out.seconds["quality"] = time.perf_counter() - t0
         return rgb
 
-    def _horizon(self, rgb: np.ndarray, nav: NavState | None, out: CameraResult):
+    def _horizon(self, rgb: np.ndarray, nav: NavState | None, out: CameraResult, seg=None):
         """Step 2: the horizon with the attitude prior; ``(line, 1-sigma px, rotation)`` or
         ``None`` when the frame is degraded."""
         t1 = time.perf_counter()
@@ -189,6 +211,7 @@ class CameraChain:
             self.filter = HorizonFilter(w)
             self._with_prior = rot is not None
         method = self.options.horizon_method
+        extra = {"segmentation": seg} if method == "segment" else {}
         prior: HorizonEstimate | None = None
         if rot is not None:
             assert nav is not None  # rot is derived from it
@@ -207,12 +230,12 @@ class CameraChain:
                 sec["horizon"] = time.perf_counter() - t1
                 return None
             if method in _BAND_METHODS:  # what detect_horizon(method="imu") does, with one prior
-                measured = detect_horizon(rgb, method=method, band=(prior.line, float(prior.info["band_px"])))
+                measured = detect_horizon(rgb, method=method, band=(prior.line, float(prior.info["band_px"])), **extra)
                 estimate = fuse_estimates(prior, measured, w, method=f"imu+{method}")
             else:
                 estimate = detect_horizon(rgb, method="imu", image_method=method, **kwargs)
         else:
-            estimate = detect_horizon(rgb, method=method)
+            estimate = detect_horizon(rgb, method=method, **extra)
         filtered = self.filter.update(estimate)
         sec["horizon"] = time.perf_counter() - t1
         out.horizon_confidence = float(filtered.confidence)
@@ -229,7 +252,7 @@ class CameraChain:
         return line, sigma_px, rot
 
     def _detect(self, rgb: np.ndarray, frame: CameraFrame, line: HorizonLine, sigma_px: float, rot,
-                out: CameraResult) -> None:
+                out: CameraResult, seg=None) -> None:
         """Steps 3-5: reflections (optional), detection + eq. 32, monocular range."""
         sec = out.seconds
         w, h = int(self.cfg.width), int(self.cfg.height)
@@ -242,7 +265,9 @@ class CameraChain:
             sec["reflection"] = t3 - t2
             t2 = t3
         s = float(self.options.detect_scale)
-        if s < 1.0:
+        if self.learned is not None:  # letterboxes the full frame to its own input
+            boxes = self.learned(rgb)
+        elif s < 1.0:
             small = cv2.resize(rgb, (max(2, round(w * s)), max(2, round(h * s))), interpolation=cv2.INTER_AREA)
             sx, sy = small.shape[1] / w, small.shape[0] / h
             raw = self.detector.detect(small, scale_horizon(line, sx), horizon_sigma_px=sigma_px * sx)
@@ -253,8 +278,22 @@ class CameraChain:
             boxes = self.detector.detect(rgb, line, horizon_sigma_px=sigma_px)
         # eq. 32 with a margin that grows with the horizon's uncertainty (margin + 3 sigma)
         boxes = sea_sky_filter(boxes, line, self.options.eq32_margin_px + 3.0 * sigma_px)
+        if seg is not None:
+            boxes = self._use_mask(boxes, seg, out)
         t3 = time.perf_counter()
         sec["detection"] = t3 - t2
         out.boxes = boxes
         out.detections = self.ranger.to_detections(boxes, frame.stamp_ns, line, world_from_optical=rot)
         sec["ranging"] = time.perf_counter() - t3
+
+    def _use_mask(self, boxes: list[BoxDetection], seg, out: CameraResult) -> list[BoxDetection]:
+        """Box refinement and unclassified obstacles from the segmentation (``docs/segmentation.md``)."""
+        from seawatch.camera.segment import refine_boxes, unclassified_obstacles
+
+        o = self.options
+        if o.segment_refine_boxes:
+            boxes, rejected = refine_boxes(boxes, seg, o.segment_min_obstacle_fraction)
+            out.rejected_boxes = len(rejected)
+        if o.segment_unclassified:
+            boxes = boxes + unclassified_obstacles(seg, boxes, o.segment_min_blob_px, self_mask=self.cfg.self_mask)
+        return boxes

@@ -17,7 +17,6 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import linear_sum_assignment
-from scipy.stats import chi2
 
 from seawatch.tracking.base import Assignment, DataAssociator, Hypotheses
 
@@ -27,7 +26,11 @@ __all__ = ["GNNAssociator", "chi2_gate_threshold", "gate", "gnn_assign"]
 @lru_cache(maxsize=64)
 def chi2_gate_threshold(probability: float, dim: int) -> float:
     """Squared-Mahalanobis threshold that keeps ``probability`` of true measurements."""
-    return float(chi2.ppf(probability, dim))
+    # scipy.special's inverse chi-square survival function: the same value as scipy.stats.chi2.ppf,
+    # without importing scipy.stats (0.8 s at start-up for this one number)
+    from scipy.special import chdtri
+
+    return float(chdtri(dim, 1.0 - probability))
 
 
 def gate(

@@ -78,16 +78,17 @@ def test_damaged_files_fail_with_a_clear_error_or_read_up_to_the_damage(lidar_ba
         assert summary.status in ("complete", "failed")
 
 
-def test_random_nmea_never_raises_anything_but_a_value_error():
+def test_random_nmea_is_counted_never_raised():
+    from seawatch.types import NavState
+
     rng = np.random.default_rng(SEED + 2)
     nav = NmeaNav()
     alphabet = np.frombuffer(b"$!GPRMCGGAHDTVTGTHS,.*0123456789ABCDEFNSEW-", np.uint8)
     for _ in range(2000):
         text = rng.choice(alphabet, size=int(rng.integers(0, 90))).tobytes().decode()
-        try:
-            nav.feed(text, 0, "gnss", "gps")
-        except ValueError as exc:
-            assert "NMEA" in str(exc)
+        out = nav.feed(text, 0, "gnss", "gps")  # any exception fails the test
+        assert out is None or isinstance(out, NavState)
+    assert nav.bad + nav.ignored > 1000  # the junk is counted, not silently dropped
 
 
 def test_random_config_values_are_accepted_or_refused_with_the_field_named():

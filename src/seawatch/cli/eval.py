@@ -282,14 +282,7 @@ def eval_horizon(
             result.update(method=method, excluded_training_images=excluded)
     except ValueError as exc:
         fail(f"error: {exc}")
-    if not per_image:
-        result.pop("per_image", None)
-    if as_json:
-        print_json(result)
-        return
-    for key, value in result.items():
-        if key != "per_image":
-            typer.echo(f"{key}: {fmt(value, '.4g', missing=None)}")
+    _print_result(result, per_image, as_json)
 
 
 # -- camera detection --------------------------------------------------------------------------
@@ -576,6 +569,12 @@ def segmentation(
     if simulate is not None:
         result["source"] = {"simulate": simulate, "seed": seed, "weather": weather, "sea_state": sea_state,
                             "time_of_day": time_of_day}
+    _print_result(result, per_image, as_json)
+
+
+def _print_result(result: dict, per_image: bool, as_json: bool) -> None:
+    """A horizon or segmentation result: the one JSON document, or one ``key: value`` line each
+    (``per_image`` rows only when asked for)."""
     if not per_image:
         result.pop("per_image", None)
     if as_json:

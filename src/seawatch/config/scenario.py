@@ -57,7 +57,7 @@ Point2 = tuple[Finite, Finite]
 OBJECT_TYPES: tuple[str, ...] = (
     "boat", "bottle",
     "buoy_black", "buoy_blue", "buoy_green", "buoy_red", "buoy_white", "buoy_yellow",
-    "float", "kayak", "pillar", "post_green", "post_red", "post_white", "sailboat", "ship",
+    "can", "float", "foam_box", "kayak", "pillar", "post_green", "post_red", "post_white", "sailboat", "ship",
     "sign_circle_blue", "sign_circle_green", "sign_circle_red",
     "sign_cross_blue", "sign_cross_green", "sign_cross_red",
     "sign_triangle_blue", "sign_triangle_green", "sign_triangle_red",

@@ -16,7 +16,7 @@ or cross) painted on the panel's faces.
 
 The 16 target types are those of the WAM-V paper (section III.E: red, green, blue, black,
 white and yellow buoys; red, green and blue triangle, circle and cross signs) plus a generic
-``float``; the other types are boat, sailboat, kayak, ship, swimmer, bottle and pillar. Land is
+``float``; the other types are boat, sailboat, kayak, ship, swimmer, bottle, can, foam_box and pillar. Land is
 not a catalogue type: land polygons come from the scenario (see ``world.LandMass``).
 
 Radar cross-sections are typical X-band values (ITU-R M.1313 and the IMO/IEC 62388 reference
@@ -53,6 +53,7 @@ YELLOW: Colour = (0.95, 0.80, 0.05)
 ORANGE: Colour = (0.95, 0.40, 0.05)
 GREY: Colour = (0.55, 0.55, 0.55)
 DARK_GREY: Colour = (0.30, 0.30, 0.32)
+SILVER: Colour = (0.75, 0.76, 0.78)
 HULL_WHITE: Colour = (0.85, 0.86, 0.87)
 WOOD: Colour = (0.45, 0.33, 0.22)
 SKIN: Colour = (0.85, 0.62, 0.50)
@@ -268,6 +269,20 @@ def _build_catalogue() -> dict[str, ObjectType]:
             lidar_reflectivity=0.15, rcs_m2=0.001, rcs_mmwave_m2=0.01,
             label="bottle", safety_radius_m=0.5,
             notes="floating 0.5 l PET bottle lying on its side, approximated by a short float",
+        ),
+        ObjectType(
+            "can", "debris",
+            (Primitive("frustum", SILVER, z0=-0.02, z1=0.045, radius_bottom=0.033, radius_top=0.033),),
+            lidar_reflectivity=0.5, rcs_m2=0.005, rcs_mmwave_m2=0.05,
+            label="can", safety_radius_m=0.5,
+            notes="floating 0.33 l aluminium drink can on its side (metal: 5x a bottle's 77 GHz RCS)",
+        ),
+        ObjectType(
+            "foam_box", "debris",
+            (_box(0.35, 0.25, -0.03, 0.12, WHITE),),
+            lidar_reflectivity=0.6, rcs_m2=0.002, rcs_mmwave_m2=0.005,
+            label="box", safety_radius_m=0.8,
+            notes="floating polystyrene food box (low dielectric constant: half a bottle's 77 GHz RCS)",
         ),
         ObjectType(
             "pillar", "structure",

@@ -6,7 +6,7 @@
 ``harbor``          shore and land, a pier with pillars, moored and moving boats, buoys
 ``crossing``        two vessels crossing ahead, one hidden behind the other for a while
 ``open-sea``        vessels out to 1 km, for radar and long-range camera
-``floating-waste``  plastic bottles within 30 m (the RISFNet setting)
+``floating-waste``  bottles, cans and foam boxes within 30 m (the RISFNet setting)
 
 ``build_preset(name, seed)`` returns a :class:`~seawatch.config.scenario.Scenario`; the same name
 and seed always give the same scenario. The own ship starts at the origin heading north
@@ -155,9 +155,11 @@ def _open_sea(rng: np.random.Generator) -> dict:
 
 def _floating_waste(rng: np.random.Generator) -> dict:
     objects = []
-    for _ in range(int(rng.integers(6, 14))):
+    # RISFNet's targets are bottles; cans and foam boxes are the other common floating waste
+    kinds = rng.choice(["bottle", "bottle", "can", "foam_box"], int(rng.integers(6, 14)))
+    for kind in kinds:
         r, b = rng.uniform(4, 30), rng.uniform(-0.9, 0.9)
-        objects.append(_obj("bottle", r * math.sin(b), r * math.cos(b) + 5, rng.uniform(0, 360)))
+        objects.append(_obj(str(kind), r * math.sin(b), r * math.cos(b) + 5, rng.uniform(0, 360)))
     objects.append(_obj("buoy_yellow", rng.uniform(-10, 10), rng.uniform(25, 35)))
     return {"platform": "floatwaste", "duration_s": 30.0,
             "ownship": {"speed_mps": 0.8, "waypoints": [[0.0, 40.0]]},
@@ -181,7 +183,7 @@ PRESET_DESCRIPTIONS: dict[str, str] = {
     "harbor": "shore, pier with pillars, moored and moving boats, channel buoys (all sensors)",
     "crossing": "two vessels crossing ahead, the far one hidden behind the near one for a while",
     "open-sea": "vessels out to 1 km for radar and long-range camera",
-    "floating-waste": "plastic bottles within 30 m (RISFNet setting)",
+    "floating-waste": "bottles, cans and foam boxes within 30 m (RISFNet setting)",
 }
 
 

@@ -149,7 +149,7 @@ def test_truncated_files_read_up_to_the_cut(tmp_path):
     assert scenario_from_bag(cut) == fakes.tiny_scenario()
 
 
-def test_partial_last_chunk_is_decoded_up_to_the_cut(tmp_path):
+def test_partial_last_chunk_is_decoded_up_to_the_cut(tmp_path, write_ros2_mcap):
     """A writer killed while flushing a big chunk: the complete zstd blocks still decode."""
     rng = np.random.default_rng(0)
     records = []
@@ -158,7 +158,7 @@ def test_partial_last_chunk_is_decoded_up_to_the_cut(tmp_path):
         records.append(("/points", "sensor_msgs/msg/PointCloud2",
                         rosmsgs.pointcloud_to_ros(PointCloud(1000 + k, "l", "l", xyz)), 1000 + k))
     path = tmp_path / "one_chunk.mcap"
-    _write_foreign(path, records, chunk_size=4 << 20)
+    write_ros2_mcap(path, records, chunk_size=4 << 20)
     data = path.read_bytes()
     cut = tmp_path / "cut.mcap"
     cut.write_bytes(data[: int(len(data) * 0.7)])
@@ -169,25 +169,7 @@ def test_partial_last_chunk_is_decoded_up_to_the_cut(tmp_path):
     np.testing.assert_array_equal(got[-1].xyz, records[len(got) - 1][2].data.view(np.float32).reshape(-1, 3))
 
 
-def _write_foreign(path: Path, records, chunk_size: int = 1 << 20):
-    """A ROS 2 MCAP file written with the mcap library alone (no seawatch metadata)."""
-    store = rosmsgs.typestore()
-    with path.open("wb") as f:
-        writer = Writer(f, chunk_size=chunk_size)
-        writer.start(profile="ros2", library="test")
-        schemas, channels = {}, {}
-        for topic, typename, msg, stamp in records:
-            if typename not in schemas:
-                schemas[typename] = writer.register_schema(typename, "ros2msg",
-                                                           rosmsgs.message_definition(typename).encode())
-            if topic not in channels:
-                channels[topic] = writer.register_channel(topic, "cdr", schemas[typename])
-            writer.add_message(channels[topic], log_time=stamp, publish_time=stamp,
-                               data=bytes(store.serialize_cdr(msg, typename)))
-        writer.finish()
-
-
-def test_corrupt_jpeg_and_nan_points_are_counted_and_skipped(tmp_path):
+def test_corrupt_jpeg_and_nan_points_are_counted_and_skipped(tmp_path, write_ros2_mcap):
     image = np.full((8, 8, 3), 100, np.uint8)
     good = rosmsgs.camera_frame_to_ros(CameraFrame(1000, "cam", "cam_optical", image))
     bad = rosmsgs.camera_frame_to_ros(CameraFrame(2000, "cam", "cam_optical", image))
@@ -203,7 +185,7 @@ def test_corrupt_jpeg_and_nan_points_are_counted_and_skipped(tmp_path):
     cloud.data = raw.view(np.uint8).reshape(-1)
     other = rosmsgs.typestore().types["std_msgs/msg/Int32"](data=5)
     path = tmp_path / "foreign.mcap"
-    _write_foreign(path, [("/cam/image/compressed", "sensor_msgs/msg/CompressedImage", good, 1000),
+    write_ros2_mcap(path, [("/cam/image/compressed", "sensor_msgs/msg/CompressedImage", good, 1000),
                           ("/cam/image/compressed", "sensor_msgs/msg/CompressedImage", bad, 2000),
                           ("/cam/image/compressed", "sensor_msgs/msg/CompressedImage", garbage, 3000),
                           ("/velodyne_points", "sensor_msgs/msg/PointCloud2", cloud, 4000),
@@ -277,7 +259,7 @@ def test_rosbag2_sqlite_directory_and_ros1_bag(tmp_path):
     assert (got[0].latitude_deg, got[0].longitude_deg, got[0].stamp_ns, got[0].frame_id) == (63.4, 10.4, 3_000_000_005, "gps")
 
 
-def test_not_a_bag_raises_bag_error(tmp_path):
+def test_not_a_bag_raises_bag_error(tmp_path, write_ros2_mcap):
     path = tmp_path / "x.mcap"
     path.write_bytes(b"PK\x03\x04 not an mcap file")
     with pytest.raises(BagError, match="not an MCAP file"):
@@ -285,7 +267,7 @@ def test_not_a_bag_raises_bag_error(tmp_path):
     with pytest.raises(FileNotFoundError):
         BagReader(tmp_path / "missing.mcap")
     foreign = tmp_path / "foreign.mcap"
-    _write_foreign(foreign, [])
+    write_ros2_mcap(foreign, [])
     with pytest.raises(BagError, match="holds no seawatch scenario"):
         scenario_from_bag(foreign)
 
@@ -337,7 +319,7 @@ def test_decode_callable_is_asked_once_per_frame_in_order(recording):
         BagReader(path, decode_images="yes")
 
 
-def test_lazy_reading_still_counts_frames_without_an_image_header(tmp_path):
+def test_lazy_reading_still_counts_frames_without_an_image_header(tmp_path, write_ros2_mcap):
     from seawatch.io.bag import UndecodedFrame
 
     image = np.full((8, 8, 3), 100, np.uint8)
@@ -345,7 +327,7 @@ def test_lazy_reading_still_counts_frames_without_an_image_header(tmp_path):
     garbage = rosmsgs.camera_frame_to_ros(CameraFrame(2000, "cam", "cam_optical", image))
     garbage.data = np.frombuffer(b"not a jpeg at all", np.uint8).copy()
     path = tmp_path / "lazy.mcap"
-    _write_foreign(path, [("/cam/image/compressed", "sensor_msgs/msg/CompressedImage", good, 1000),
+    write_ros2_mcap(path, [("/cam/image/compressed", "sensor_msgs/msg/CompressedImage", good, 1000),
                           ("/cam/image/compressed", "sensor_msgs/msg/CompressedImage", garbage, 2000)])
     reader = BagReader(path, decode_images=False)
     with pytest.warns(BagWarning, match="image header"):
@@ -393,7 +375,7 @@ def test_truth_filter_parses_only_the_named_streams(recording):
 
 
 @pytest.mark.parametrize(("offset_s", "found"), [(0.0, True), (1.5, True), (3.0, False)])
-def test_embedded_scenario_is_looked_for_in_the_first_seconds_only(tmp_path, offset_s, found):
+def test_embedded_scenario_is_looked_for_in_the_first_seconds_only(tmp_path, offset_s, found, write_ros2_mcap):
     """``read_embedded`` stops EMBEDDED_WINDOW_NS (2 s) of log time after the first message: the
     simulator stamps ``/sim/scenario`` with the first stamp, and a real recording, which has
     none, is not read to its end for it."""
@@ -409,7 +391,7 @@ def test_embedded_scenario_is_looked_for_in_the_first_seconds_only(tmp_path, off
     records.append(("/sim/scenario", "std_msgs/msg/String", rosmsgs.string_to_ros(text), t0 + int(offset_s * 1e9)))
     records.sort(key=lambda r: r[3])
     path = tmp_path / "late_scenario.mcap"
-    _write_foreign(path, records)
+    write_ros2_mcap(path, records)
     _, config = BagReader(path).read_embedded()
     assert (config is not None) == found
     if found:

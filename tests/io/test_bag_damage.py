@@ -49,25 +49,6 @@ def _records(n: int, points: int = 200, seed: int = 0):
     return out
 
 
-def _write_mcap(path: Path, records, chunk_size: int = 8192, compression=CompressionType.NONE, **options) -> Path:
-    store = rosmsgs.typestore()
-    with path.open("wb") as f:
-        writer = Writer(f, chunk_size=chunk_size, compression=compression, **options)
-        writer.start(profile="ros2", library="a third party")
-        schemas: dict[str, int] = {}
-        channels: dict[str, int] = {}
-        for topic, typename, msg, stamp in records:
-            if typename not in schemas:
-                schemas[typename] = writer.register_schema(typename, "ros2msg",
-                                                           rosmsgs.message_definition(typename).encode())
-            if topic not in channels:
-                channels[topic] = writer.register_channel(topic, "cdr", schemas[typename])
-            writer.add_message(channels[topic], log_time=stamp, publish_time=stamp,
-                               data=bytes(store.serialize_cdr(msg, typename)))
-        writer.finish()
-    return path
-
-
 def _read(path: Path):
     """(sensor, stamp) of every message yielded, the reader, and the warnings' texts."""
     reader = BagReader(path)
@@ -104,8 +85,8 @@ def _check_cut(cut: Path, want: list, keys: list, reader, texts: list[str]) -> d
 # -- a cut --------------------------------------------------------------------------------------
 
 
-def test_a_cut_mcap_yields_exactly_the_messages_written_before_the_cut(tmp_path):
-    path = _write_mcap(tmp_path / "intact.mcap", _records(150))
+def test_a_cut_mcap_yields_exactly_the_messages_written_before_the_cut(tmp_path, write_ros2_mcap):
+    path = write_ros2_mcap(tmp_path / "intact.mcap", _records(150), chunk_size=8192, compression=CompressionType.NONE)
     data = path.read_bytes()
     full, _, texts = _read(path)
     assert len(full) == 150 and texts == []
@@ -120,10 +101,10 @@ def test_a_cut_mcap_yields_exactly_the_messages_written_before_the_cut(tmp_path)
         assert damage["offset"] <= offset
 
 
-def test_a_cut_ros1_bag_yields_exactly_the_messages_written_before_the_cut(tmp_path):
+def test_a_cut_ros1_bag_yields_exactly_the_messages_written_before_the_cut(tmp_path, write_ros2_mcap):
     from rosbags.rosbag1 import Reader
 
-    mcap = _write_mcap(tmp_path / "src.mcap", _records(120, points=3000))  # ~1.5 MB: two ROS 1 chunks
+    mcap = write_ros2_mcap(tmp_path / "src.mcap", _records(120, points=3000), chunk_size=8192, compression=CompressionType.NONE)  # ~1.5 MB: two ROS 1 chunks
     path = convert_bag(mcap, tmp_path / "intact.bag", "ros1").dst
     data = path.read_bytes()
     full, _, texts = _read(path)
@@ -142,10 +123,10 @@ def test_a_cut_ros1_bag_yields_exactly_the_messages_written_before_the_cut(tmp_p
         assert any("rosbags cannot open it" in t for t in texts)
 
 
-def test_an_lz4_ros1_bag_cut_mid_chunk_keeps_the_complete_messages_of_that_chunk(tmp_path):
+def test_an_lz4_ros1_bag_cut_mid_chunk_keeps_the_complete_messages_of_that_chunk(tmp_path, write_ros2_mcap):
     from rosbags.convert import convert
 
-    mcap = _write_mcap(tmp_path / "src.mcap", _records(60, points=500))  # one chunk
+    mcap = write_ros2_mcap(tmp_path / "src.mcap", _records(60, points=500), chunk_size=8192, compression=CompressionType.NONE)  # one chunk
     path = tmp_path / "lz4.bag"
     convert([mcap], path, "sqlite3", 8, "lz4", "file", rosmsgs.typestore(), None, [], [], [], [])
     full, _, _ = _read(path)
@@ -157,8 +138,8 @@ def test_an_lz4_ros1_bag_cut_mid_chunk_keeps_the_complete_messages_of_that_chunk
     assert reader.stats["truncated"] is True
 
 
-def test_a_cut_sqlite3_bag_reads_the_rows_that_are_there_and_counts_the_rest(tmp_path):
-    mcap = _write_mcap(tmp_path / "src.mcap", [r for r in _records(600) if r[0] == IMU])
+def test_a_cut_sqlite3_bag_reads_the_rows_that_are_there_and_counts_the_rest(tmp_path, write_ros2_mcap):
+    mcap = write_ros2_mcap(tmp_path / "src.mcap", [r for r in _records(600) if r[0] == IMU], chunk_size=8192, compression=CompressionType.NONE)
     bag = convert_bag(mcap, tmp_path / "intact", "sqlite3").dst
     (db,) = bag.glob("*.db3")
     data = db.read_bytes()
@@ -222,9 +203,9 @@ def _damage_chunk(data: bytearray, index, how: str) -> None:
 
 
 @pytest.mark.parametrize("how", ["crc", "compression", "length"])
-def test_a_bad_chunk_is_skipped_named_and_counted_with_every_message_it_held(tmp_path, how):
+def test_a_bad_chunk_is_skipped_named_and_counted_with_every_message_it_held(tmp_path, how, write_ros2_mcap):
     compression = CompressionType.NONE if how == "crc" else CompressionType.ZSTD
-    path = _write_mcap(tmp_path / "intact.mcap", _records(600, points=40), chunk_size=32768, compression=compression)
+    path = write_ros2_mcap(tmp_path / "intact.mcap", _records(600, points=40), chunk_size=32768, compression=compression)
     full, _, _ = _read(path)
     chunks = _chunks(path)
     assert len(chunks) >= 6
@@ -247,9 +228,9 @@ def test_a_bad_chunk_is_skipped_named_and_counted_with_every_message_it_held(tmp
     assert text.endswith(f"{len(lost)} messages lost")
 
 
-def test_without_the_summary_a_bad_chunk_counts_from_its_message_index_or_says_unknown(tmp_path):
-    path = _write_mcap(tmp_path / "intact.mcap", _records(600, points=40), chunk_size=32768,
-                       compression=CompressionType.ZSTD)
+def test_without_the_summary_a_bad_chunk_counts_from_its_message_index_or_says_unknown(tmp_path, write_ros2_mcap):
+    path = write_ros2_mcap(tmp_path / "intact.mcap", _records(600, points=40), chunk_size=32768,
+                             compression=CompressionType.ZSTD)
     full, _, _ = _read(path)
     chunks = _chunks(path)
     (index, lost), (next_index, _) = chunks[3], chunks[4]
@@ -275,9 +256,9 @@ def test_without_the_summary_a_bad_chunk_counts_from_its_message_index_or_says_u
     assert keys == [k for k in full if k in set(before)]
 
 
-def test_channels_defined_in_a_bad_chunk_come_from_the_summary_else_their_messages_are_counted(tmp_path):
-    path = _write_mcap(tmp_path / "intact.mcap", _records(600, points=40), chunk_size=32768,
-                       compression=CompressionType.ZSTD)
+def test_channels_defined_in_a_bad_chunk_come_from_the_summary_else_their_messages_are_counted(tmp_path, write_ros2_mcap):
+    path = write_ros2_mcap(tmp_path / "intact.mcap", _records(600, points=40), chunk_size=32768,
+                             compression=CompressionType.ZSTD)
     full, _, _ = _read(path)
     chunks = _chunks(path)
     (first, lost), (last_index, _) = chunks[0], chunks[-1]
@@ -297,12 +278,12 @@ def test_channels_defined_in_a_bad_chunk_come_from_the_summary_else_their_messag
     assert len(orphans) == 2 and all(t.startswith(str(cut)) for t in orphans)  # /imu/data and /points
 
 
-def test_a_ros1_chunk_damaged_inside_is_read_up_to_the_damage_and_on_from_the_next_chunk(tmp_path):
+def test_a_ros1_chunk_damaged_inside_is_read_up_to_the_damage_and_on_from_the_next_chunk(tmp_path, write_ros2_mcap):
     """rosbags stops at a damaged message record (with the index intact): what it had yielded
     stays, the rest is read from the records, and the loss is counted from the index."""
     from rosbags.rosbag1 import Reader
 
-    mcap = _write_mcap(tmp_path / "src.mcap", _records(240, points=3000))
+    mcap = write_ros2_mcap(tmp_path / "src.mcap", _records(240, points=3000), chunk_size=8192, compression=CompressionType.NONE)
     path = convert_bag(mcap, tmp_path / "intact.bag", "ros1").dst
     full, _, _ = _read(path)
     with Reader(path) as bag:

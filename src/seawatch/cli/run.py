@@ -340,8 +340,10 @@ def _bench_table(report: dict, seed: int, duration: float):
                 row |= {f"{name} calls": str(st["calls"]), f"{name} ms/call": fmt(st["ms_per_call"], ".2f"),
                         f"{name} total s": fmt(st["seconds"], ".2f")}
         rows.append(row)
+    chosen = "".join(f", {k.rsplit('.', 1)[-1]} {v}" for k, v in report["mission"].get("config_overrides", {}).items())
     return table(rows, columns, right=columns[1:],
-                 title=f"seawatch bench: harbor, seed {seed}, {duration:g} s, all sensors (load average after: {load})")
+                 title=f"seawatch bench: harbor, seed {seed}, {duration:g} s, all sensors{chosen} "
+                       f"(load average after: {load})")
 
 
 def bench(
@@ -350,17 +352,23 @@ def bench(
     duration: float = typer.Option(30.0, "--duration", help="simulated seconds of the harbor mission"),
     seed: int = typer.Option(1, "--seed"),
     peer: bool = typer.Option(True, "--peer/--no-peer", help="also run the peer: the execution mode the default did not choose (one process, or child processes)"),
+    detector: str | None = typer.Option(None, "--detector", help="camera detector: classical or learned "
+                                        "(processing.camera.detector; default: the config's)"),
+    horizon: str | None = _HORIZON,
     quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress bars"),
     as_json: bool = JSON_OPTION,
 ) -> None:
     """Per-stage latency and whole-pipeline real-time factor on a fixed simulated mission (harbor, all sensors).
 
-    JSON keys: written (the --out file), mission, machine, runs (what the file holds)
+    JSON keys: written (the --out file), mission (with the config_overrides of --detector and
+    --horizon), machine, runs (what the file holds)
     """
     from seawatch.pipeline.bench import run_bench
 
+    chosen = {"processing.camera.detector": detector, "processing.camera.horizon_method": horizon}
     report = run_bench(cache, out, duration_s=duration, seed=seed, sequential_peer=peer,
-                       progress=not quiet and sys.stderr.isatty())
+                       progress=not quiet and sys.stderr.isatty(),
+                       config_overrides={k: v for k, v in chosen.items() if v is not None})
     if as_json:
         print_json({"written": str(out), **report})
         return

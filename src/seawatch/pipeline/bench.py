@@ -45,8 +45,13 @@ def bench_bag(cache_dir: Path, duration_s: float = 30.0, seed: int = 1, progress
 
 
 def run_bench(cache_dir: Path, out_json: Path | None = None, duration_s: float = 30.0, seed: int = 1,
-              sequential_peer: bool = True, progress: bool = False, **overrides) -> dict:
-    """Simulate (once) and process the bench mission; returns (and writes) the bench JSON."""
+              sequential_peer: bool = True, progress: bool = False, config_overrides: dict | None = None,
+              **overrides) -> dict:
+    """Simulate (once) and process the bench mission; returns (and writes) the bench JSON.
+
+    ``config_overrides``: dotted config fields every run of the bench gets (e.g.
+    ``{"processing.camera.detector": "learned"}``), recorded in the JSON's ``mission``;
+    ``overrides``: :class:`~seawatch.pipeline.run.RunOptions` fields."""
     from seawatch.pipeline.run import RunOptions, process_bag
 
     t0 = time.perf_counter()
@@ -60,7 +65,7 @@ def run_bench(cache_dir: Path, out_json: Path | None = None, duration_s: float =
         name, extra = variants.pop(0)
         out = Path(cache_dir) / f"run-{name}"
         options = RunOptions(progress=progress, **{**overrides, **extra})
-        result = process_bag(bag, out, options=options)
+        result = process_bag(bag, out, options=options, overrides=config_overrides or None)
         if name == "default" and sequential_peer:
             chosen = result.summary.options.reader if result.summary.options else "process"
             peer, mode = ("sequential", "inline") if chosen != "inline" else ("workers", "process")
@@ -83,7 +88,8 @@ def run_bench(cache_dir: Path, out_json: Path | None = None, duration_s: float =
         }
     load = os.getloadavg() if hasattr(os, "getloadavg") else None
     report = {"mission": {"preset": "harbor", "seed": seed, "duration_s": duration_s, "bag": str(bag),
-                          "simulate_wall_s": round(simulate_s, 2)},
+                          "simulate_wall_s": round(simulate_s, 2),
+                          "config_overrides": dict(config_overrides or {})},
               "machine": {"cpus": os.cpu_count(),
                           "affinity": sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None,
                           "load_average_after": load},

@@ -116,7 +116,7 @@ def build_summary(run: Run) -> RunSummary:
             camera_rate_hz=camera_settings.rate_hz, fusion_rate_hz=run.config.tracking.fusion_rate_hz,
             camera_latency_s=camera_settings.latency_s, camera_worker=run.camera_mode, reader=run.reader_mode,
             detect_scale=camera_settings.detect_scale, horizon_method=camera_settings.horizon_method,
-            reflection_removal=camera_settings.reflection_removal, execution=run.execution),
+            detector=camera_settings.detector, reflection_removal=camera_settings.reflection_removal, execution=run.execution),
         local_origin=dict(run.local_origin),
         recording=list(run.recording_notes),
         warnings=[*run.origin_warnings, *list(source.warnings)[:50]],

@@ -70,6 +70,7 @@ class RunOptionsRecord(_Record):
     reader: str
     detect_scale: float
     horizon_method: str
+    detector: str = Field("classical", description="camera detector: classical or learned")
     reflection_removal: bool
     execution: str = Field("", description="why this execution mode (auto: from the machine)")
 

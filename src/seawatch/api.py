@@ -102,6 +102,12 @@ class Pipeline:
         return self.result.summary
 
     @property
+    def stream(self) -> Any:
+        """The run behind :meth:`process` (``None`` before the first message): its stage
+        ``timer`` and its ``planning`` output (:mod:`seawatch.pipeline.planning`), for ``seawatch live``."""
+        return self._run
+
+    @property
     def summary(self) -> Any:
         """The :class:`~seawatch.pipeline.summary.RunSummary` of the finished run."""
         if self.result is None:

@@ -14,7 +14,7 @@ from pathlib import Path
 import pynmea2
 import pytest
 
-from seawatch.config import load_config
+from seawatch.config import load_config, with_overrides
 from seawatch.live import LiveOptions, LiveRunner
 from seawatch.live.queues import SensorQueues
 
@@ -161,7 +161,7 @@ def _goal(config) -> dict:
 @pytest.fixture(scope="module")
 def live_1x(foreign_bag, tmp_path_factory):
     config = load_config("simulated")
-    config = config.model_copy(update={"live": {"planning": {"goal": _goal(config)}}})
+    config = with_overrides(config, {"planning.goal": _goal(config)})
     nmea, vehicle = UdpListener(), Vehicle()
     out = tmp_path_factory.mktemp("live-out")
     runner = LiveRunner(config, LiveOptions(replay=foreign_bag, speed=1.0, out_dir=out, keep_reports=True,
@@ -184,6 +184,9 @@ def test_replay_at_1x_gives_the_reports_of_seawatch_run(live_1x, run_files):
     assert [json.loads(json.dumps(r)) for r in runner.reports] == run_files
     files = [json.loads(line) for line in (out / "obstacles.jsonl").read_text().splitlines()]
     assert files == run_files  # the --out files are those of `seawatch run`
+    plans = [json.loads(line) for line in (out / "plans.jsonl").read_text().splitlines()]
+    assert plans and plans[-1]["goal"]["latitude_deg"] == pytest.approx(_goal(runner.config)["latitude_deg"])
+    assert summary["plan"]["replans"] == len(plans)  # the run's planner is the live one
     assert summary["latency"]["reports"]["p50_ms"] is not None
 
 
@@ -276,6 +279,12 @@ def test_bad_live_config_names_the_field(tmp_path):
         LiveRunner(config, LiveOptions())
     with pytest.raises(ValueError, match="udpout:HOST:PORT"):
         LiveRunner(config, LiveOptions(replay=Path("x.mcap"), mavlink="tcp:1.2.3.4:5"))
+    moved = config.model_copy(update={"live": {"planning": {"goal": _goal(config)}}})
+    with pytest.raises(ConfigError, match="live.*planning: the goal and the planner moved to the top-level planning"):
+        LiveRunner(moved, LiveOptions(replay=Path("x.mcap")))
+    typo = config.model_copy(update={"live": {"deadlines_ms": {"trackin": 50}}})
+    with pytest.raises(ConfigError, match=r"live.deadlines_ms.trackin: neither a sensor"):
+        LiveRunner(typo, LiveOptions(replay=Path("x.mcap")))
 
 
 def test_the_foxglove_layout_ships_and_shows_the_live_topics():
@@ -286,3 +295,37 @@ def test_the_foxglove_layout_ships_and_shows_the_live_topics():
     assert {"/seawatch/tracks", "/seawatch/map", "/seawatch/map/grid", "/seawatch/plan"} <= set(three_d["topics"])
     panels = json.dumps(layout["layout"])
     assert all(key in panels for key in layout["configById"])  # every configured panel is placed
+
+
+def test_stage_deadlines_drop_late_scans_and_count_overruns(foreign_bag, monkeypatch):
+    """An artificially slow lidar chain (150 ms a scan at 10 Hz) and tracker (30 ms an update):
+    with deadlines lidar 60 ms and tracking 20 ms every processed scan overruns both, the
+    backlog's scans are dropped unprocessed, and every scan is either processed or dropped."""
+    from seawatch.pipeline.chains.pointcloud import PointCloudChain
+    from seawatch.tracking.tracker import Tracker
+
+    handle, update = PointCloudChain.handle, Tracker.update
+
+    def slow_handle(self, message, pose):
+        time.sleep(0.15)
+        return handle(self, message, pose)
+
+    def slow_update(self, scan):
+        time.sleep(0.03)
+        return update(self, scan)
+
+    monkeypatch.setattr(PointCloudChain, "handle", slow_handle)
+    monkeypatch.setattr(Tracker, "update", slow_update)
+    config = load_config("simulated").model_copy(
+        update={"live": {"deadlines_ms": {"lidar": 60, "tracking": 20}}})
+    runner = LiveRunner(config, LiveOptions(replay=foreign_bag, speed=1.0, pipeline=LEAN))
+    summary = runner.run()
+    lidar, tracking = summary["deadlines"]["lidar"], summary["deadlines"]["tracking"]
+    scans = sum(1 for m in runner.recording.messages() if m.sensor == "lidar")
+    processed = summary["health"]["sensors"]["lidar"]["processed"]
+    assert lidar["kind"] == "sensor" and tracking["kind"] == "stage"
+    assert lidar["checked"] == processed and lidar["overruns"] == processed > 0
+    assert lidar["dropped"] > 0 and lidar["worst_ms"] > 150
+    assert processed + lidar["dropped"] + summary["queues"]["lidar"]["dropped"] == scans
+    assert tracking["checked"] >= processed - 1 and tracking["overruns"] == tracking["checked"] > 0
+    assert summary["health"]["deadlines"]["lidar"]["dropped"] == lidar["dropped"]  # in the health view

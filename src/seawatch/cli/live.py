@@ -37,7 +37,7 @@ def live(
     """Run the pipeline live (or on a real-time replay); print the live summary.
 
     JSON keys: stopped_by, wall_s, reports, status, latency, queues, dropped, health, sources,
-    outputs, plan, out_dir
+    outputs, deadlines, plan, out_dir
     """
     from seawatch.config import ConfigError, load_config
     from seawatch.live import LiveOptions, LiveRunner

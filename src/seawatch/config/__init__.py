@@ -17,10 +17,12 @@ the file, the field path and the reason, e.g.::
 
 Modules: :mod:`.base` (strict model, YAML reading, error formatting), :mod:`.platform`
 (platform, sensors, the whole config, presets), :mod:`.processing` and :mod:`.tracking` (the
-sections, and the one mapping from a sensor's config to its chain and tracker settings).
+sections, and the one mapping from a sensor's config to its chain and tracker settings),
+:mod:`.planning` (the goal and the planner in the loop of ``run`` and ``live``).
 """
 
 from seawatch.config.base import ConfigError, StrictModel, read_yaml, validate_model
+from seawatch.config.planning import GoalConfig, PlanningConfig
 from seawatch.config.platform import (
     PRESET_DIR,
     AisConfig,
@@ -62,6 +64,8 @@ __all__ = [
     "PipelineConfig",
     "ProcessingConfig",
     "TrackingConfig",
+    "GoalConfig",
+    "PlanningConfig",
     "SeawatchConfig",
     "PRESET_DIR",
     "list_presets",

@@ -30,6 +30,7 @@ from seawatch.config.base import (
     read_yaml,
     validate_model,
 )
+from seawatch.config.planning import PlanningConfig
 from seawatch.config.processing import ProcessingConfig
 from seawatch.config.tracking import TrackingConfig
 
@@ -293,8 +294,10 @@ class SeawatchConfig(StrictModel):
     pipeline: PipelineConfig = PipelineConfig()
     processing: ProcessingConfig = ProcessingConfig()
     tracking: TrackingConfig = TrackingConfig()
+    planning: PlanningConfig = Field(PlanningConfig(), description="the goal and the planner in the loop of "
+                                     "run and live (seawatch.config.planning)")
     live: dict[str, Any] = Field(default_factory=dict, description="`seawatch live`: sources per sensor, "
-                                 "outputs, planning goal (validated by seawatch.live.config; docs/live.md)")
+                                 "outputs, deadlines (validated by seawatch.live.config; docs/live.md)")
 
     @model_validator(mode="after")
     def _unique_names(self) -> SeawatchConfig:
@@ -325,7 +328,8 @@ class SeawatchConfig(StrictModel):
         """JSON of this config without the ``pipeline``, ``processing`` and ``tracking`` sections
         that hold only defaults (what a recording embeds: its platform, and the run settings only
         where they were set)."""
-        default = {"pipeline": PipelineConfig(), "processing": ProcessingConfig(), "tracking": TrackingConfig()}
+        default = {"pipeline": PipelineConfig(), "processing": ProcessingConfig(), "tracking": TrackingConfig(),
+                   "planning": PlanningConfig()}
         skip = {name for name, value in default.items() if getattr(self, name) == value}
         if not self.live:
             skip.add("live")

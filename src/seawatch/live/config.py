@@ -21,8 +21,11 @@ that our own RMC never comes back in as the own-ship fix), Velodyne data on 2368
         nmea_udp: {host: 127.0.0.1, port: 10111}
         mavlink: {enabled: true, url: "udpout:127.0.0.1:14550"}
         foxglove: {enabled: true, port: 8765}
-      planning:
-        goal: {latitude_deg: 63.4395, longitude_deg: 10.4000}
+      deadlines_ms:                 # a sensor (name or type): its messages; else a pipeline stage
+        camera: 200
+        tracking: 50
+    planning:                       # the top-level section (seawatch.config.planning), as for run
+      goal: {latitude_deg: 63.4395, longitude_deg: 10.4000}
 """
 
 from __future__ import annotations
@@ -34,9 +37,13 @@ from pydantic import Field, model_validator
 from seawatch.config import SeawatchConfig
 from seawatch.config.base import ConfigError, StrictModel, validate_model
 
-__all__ = ["CameraSourceConfig", "FoxgloveOutputConfig", "GoalConfig", "HealthConfig", "LiveConfig",
-           "MavlinkOutputConfig", "NavicoSourceConfig", "NmeaOutputConfig", "NmeaSourceConfig",
-           "PlanningConfig", "VelodyneSourceConfig", "live_config"]
+__all__ = ["CameraSourceConfig", "FoxgloveOutputConfig", "HealthConfig", "LiveConfig", "MavlinkOutputConfig",
+           "NavicoSourceConfig", "NmeaOutputConfig", "NmeaSourceConfig", "STAGES", "VelodyneSourceConfig",
+           "live_config"]
+
+#: pipeline stages a deadline may name (the last part of the run's stage names: ``lidar/tracking``)
+STAGES = ("quality", "denoise", "horizon", "reflection", "detection", "ranging", "obstacles", "tracking",
+          "fusion", "reports", "planning")
 
 Port = Annotated[int, Field(ge=0, le=65535)]
 Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
@@ -85,10 +92,17 @@ class NavicoSourceConfig(StrictModel):
 
 class CameraSourceConfig(StrictModel):
     """A camera through OpenCV ``VideoCapture`` (a device index such as ``"0"``, a video file, an
-    RTSP URL) or a folder of images (read in name order at the sensor's ``rate_hz``)."""
+    RTSP URL) or a folder of images (read in name order). Frames are stamped with the host clock
+    when they are handed on; a device or a stream delivers at its own pace, a video file and a
+    folder are paced: at ``rate_hz`` (default: a file's own frame rate, else the sensor's
+    ``rate_hz``), or a folder at the intervals between its files' modification times (``pace: mtime``)."""
 
     kind: Literal["camera"] = "camera"
     uri: str = Field(min_length=1, description="device index, file, URL or image folder")
+    rate_hz: Positive | None = Field(None, description="frames per second of a file or folder (None: the file's "
+                                     "own rate, else the sensor's rate_hz)")
+    pace: Literal["rate", "mtime"] = Field("rate", description="a folder: at rate_hz, or at the intervals of the "
+                                           "images' modification times")
 
 
 SourceConfig = Annotated[NmeaSourceConfig | VelodyneSourceConfig | NavicoSourceConfig | CameraSourceConfig,
@@ -132,25 +146,6 @@ class FoxgloveOutputConfig(StrictModel):
     image_rate_hz: NonNegative = Field(2.0, description="camera images per second and camera (0 = none)")
 
 
-class GoalConfig(StrictModel):
-    latitude_deg: Annotated[float, Field(ge=-90, le=90, allow_inf_nan=False)]
-    longitude_deg: Annotated[float, Field(ge=-180, le=360, allow_inf_nan=False)]
-
-
-class PlanningConfig(StrictModel):
-    """A* on the perception map (class safety radii of ``processing``'s map defaults) to ``goal``,
-    re-planned when the map changes or every ``replan_s``; reactive sector scores."""
-
-    enabled: bool = True
-    goal: GoalConfig | None = Field(None, description="the goal waypoint (or one sent over MAVLink)")
-    replan_s: Positive = Field(2.0, description="re-plan at least this often (s of stream time)")
-    window_margin_m: Positive = Field(30.0, description="the planning grid spans start and goal plus this (m)")
-    sectors: Annotated[int, Field(ge=1, le=72)] = Field(16, description="reactive sector scores over fov_deg")
-    sector_fov_deg: Annotated[float, Field(gt=0, le=360)] = 180.0
-    sector_range_m: Positive = 60.0
-    sector_time_constant_s: Positive = 1.0
-
-
 class HealthConfig(StrictModel):
     print_period_s: Positive = Field(1.0, description="the rich health table on stderr (wall seconds)")
     window_s: Positive = Field(5.0, description="rates are measured over this window (s)")
@@ -166,8 +161,20 @@ class LiveConfig(StrictModel):
     min_queue: Annotated[int, Field(ge=1)] = 4
     sources: dict[str, SourceConfig] = Field(default_factory=dict)
     outputs: dict[str, Any] = Field(default_factory=dict)
-    planning: PlanningConfig = PlanningConfig()
     health: HealthConfig = HealthConfig()
+    deadlines_ms: dict[str, Positive] = Field(
+        default_factory=dict, description="a sensor (name or type) -> ms from a message's arrival to the end of "
+        "its processing: a message still queued at its deadline is dropped unprocessed, one that ends late is "
+        "counted; a stage (STAGES, or SENSOR/STAGE) -> ms of its time within one message's processing: an "
+        "overrun is counted (docs/live.md)")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _planning_moved(cls, data: Any) -> Any:
+        if isinstance(data, dict) and "planning" in data:
+            raise ValueError("planning: the goal and the planner moved to the top-level planning: section "
+                             "(the same for seawatch run; docs/live.md)")
+        return data
 
     @model_validator(mode="after")
     def _known_outputs(self) -> LiveConfig:
@@ -207,5 +214,11 @@ def live_config(config: SeawatchConfig, source: str = "config") -> LiveConfig:
         if names[name] not in wanted:
             raise ConfigError(f"{source}: live.sources.{name}: kind {src.kind} feeds a {' or '.join(wanted)} sensor, "
                               f"{name!r} is a {names[name]}")
+    for key in live.deadlines_ms:
+        sensor, _, stage = key.rpartition("/")
+        if key not in names and key not in set(names.values()) and stage not in STAGES \
+                or (sensor and sensor not in names):
+            raise ConfigError(f"{source}: live.deadlines_ms.{key}: neither a sensor ({', '.join(sorted(names))}), "
+                              f"a sensor type, nor a stage ({', '.join(STAGES)}, or SENSOR/STAGE)")
     return live
 

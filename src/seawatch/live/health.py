@@ -7,7 +7,9 @@
   p50 / p99 over the run (the last ``keep`` samples);
 * **drops**: messages the bounded queue dropped (oldest first), and the queue's length;
 * **degraded**: silent for ``degraded_after_s``, or below half its configured rate once a
-  whole window has passed.
+  whole window has passed;
+* **deadlines** (``live.deadlines_ms``, :mod:`seawatch.live.deadlines`): per key the messages
+  checked, dropped past their deadline, overruns and the worst time.
 
 :meth:`Health.snapshot` is a JSON-able dict (published on Foxglove's ``/seawatch/health``,
 kept in the live summary); :func:`health_table` the rich table printed on stderr.
@@ -68,8 +70,10 @@ class Health:
         self.reports += 1
         self.report_latency_s.append(latency_s)
 
-    def snapshot(self, stream_now_ns: int, queues: Any, source_counts: dict[str, dict[str, int]]) -> dict:
-        """The state now (``stream_now_ns``: the stream clock), as a JSON-able dict."""
+    def snapshot(self, stream_now_ns: int, queues: Any, source_counts: dict[str, dict[str, int]],
+                 deadlines: dict[str, dict[str, Any]] | None = None) -> dict:
+        """The state now (``stream_now_ns``: the stream clock), as a JSON-able dict;
+        ``deadlines``: :meth:`seawatch.live.deadlines.Deadlines.snapshot`."""
         window_ns = int(self.cfg.window_s * 1e9)
         lengths = queues.lengths()
         sensors, degraded = {}, []
@@ -93,7 +97,7 @@ class Health:
                              **percentiles_ms(s.latency_s)}
         return {"stamp_ns": int(stream_now_ns), "sensors": sensors, "degraded": degraded,
                 "reports": self.reports, "report_latency": percentiles_ms(self.report_latency_s),
-                "sources": source_counts}
+                "sources": source_counts, "deadlines": dict(deadlines or {})}
 
 
 def health_table(snapshot: dict):
@@ -112,4 +116,8 @@ def health_table(snapshot: dict):
                       "-" if s["p50_ms"] is None else f"{s['p50_ms']:.1f}",
                       "-" if s["p99_ms"] is None else f"{s['p99_ms']:.1f}",
                       "[red]" + s["degraded"] + "[/red]" if s["degraded"] else "ok")
+    for key, d in snapshot.get("deadlines", {}).items():  # one row per deadline: overruns / dropped
+        late = d["overruns"] + d["dropped"]
+        table.add_row(f"deadline {key}", "", f"{d['deadline_ms']:g} ms", str(d["checked"]), str(d["dropped"]), "",
+                      "", f"{d['worst_ms']:.1f}", f"[red]{d['overruns']} overruns[/red]" if late else "ok")
     return table

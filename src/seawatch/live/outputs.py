@@ -299,23 +299,12 @@ class FoxgloveOutput:
         if plan is not None:
             if plan.replanned and plan.grid is not None:
                 self._guard(self.view.occupancy_grid, stamp, plan.grid)
-            self._guard(self._plan, stamp, plan)
+            from seawatch.pipeline.planning import write_plan
+
+            self._guard(write_plan, self.view, plan)  # the message of perception.mcap's /seawatch/plan
             self._guard(self.view.json_topic, "/seawatch/sectors", stamp,
                         {"stamp_ns": stamp, "scores": plan.scores.tolist(), "fov_deg": plan.sector_fov_deg,
                          "distances_m": [None if not math.isfinite(d) else d for d in plan.distances_m.tolist()]})
-
-    def _plan(self, stamp: int, plan: Any) -> None:
-        points = [] if plan.path_enu is None else [{"x": float(x), "y": float(y), "z": 0.2} for x, y in plan.path_enu]
-        entity = {"timestamp": _time(stamp), "frame_id": "map", "id": "plan", "lifetime": {"sec": 0, "nsec": 0},
-                  "frame_locked": False, "metadata": [{"key": "status", "value": plan.status}],
-                  "arrows": [], "cubes": [], "spheres": [], "cylinders": [], "triangles": [], "texts": [],
-                  "models": [],
-                  "lines": [{"type": 0, "pose": {"position": {"x": 0, "y": 0, "z": 0},
-                                                 "orientation": {"x": 0, "y": 0, "z": 0, "w": 1}},
-                             "thickness": 0.4, "scale_invariant": False, "points": points,
-                             "color": {"r": 0.1, "g": 0.9, "b": 0.2, "a": 1.0}, "colors": [], "indices": []}]}
-        self.view._write("/seawatch/plan", "foxglove.SceneUpdate", stamp,
-                         {"deletions": [{"timestamp": _time(stamp), "type": 1, "id": ""}], "entities": [entity]})
 
     def health(self, stamp_ns: int, snapshot: dict) -> None:
         self._guard(self.view.json_topic, "/seawatch/health", stamp_ns, snapshot)

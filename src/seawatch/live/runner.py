@@ -3,8 +3,8 @@
 ::
 
     source threads ──► bounded queue per sensor ──► pipeline thread: Pipeline.process(message)
-    (replay, NMEA UDP,   (drop oldest, counted)       │ reports ──► planner (map, A*, sectors)
-     Velodyne, Navico,                                └──────────► outputs: NMEA UDP, MAVLink,
+    (replay, NMEA UDP,   (drop oldest, counted;       │ reports ──► planner (map, A*, sectors)
+     Velodyne, Navico,    deadlines, counted)         └──────────► outputs: NMEA UDP, MAVLink,
      camera)                                                       Foxglove, out_dir files
 
 The pipeline is the one of ``seawatch run`` and the Python API (:meth:`seawatch.Pipeline.
@@ -29,9 +29,9 @@ from typing import Any
 from seawatch.config import SeawatchConfig
 from seawatch.config.base import ConfigError
 from seawatch.live.config import LiveConfig, live_config
+from seawatch.live.deadlines import Deadlines
 from seawatch.live.health import Health, health_table, percentiles_ms
-from seawatch.live.planner import LivePlanner
-from seawatch.live.queues import SensorQueues
+from seawatch.live.queues import QueueItem, SensorQueues
 from seawatch.live.sources import LiveClock, ReplayClock, ReplaySource, Source, build_sources
 
 __all__ = ["LiveOptions", "LiveRunner", "parse_host_port"]
@@ -89,15 +89,17 @@ class LiveRunner:
         self.queues = SensorQueues({name: max(live.min_queue, math.ceil(hz * live.queue_s))
                                     for name, hz in rates.items()})
         self.health = Health(live.health, dict(rates))
-        self.pipeline = seawatch.Pipeline.from_config(config, out_dir=options.out_dir, **options.pipeline)
+        self.deadlines = Deadlines(live.deadlines_ms, {s.name: s.type for s in config.sensors})
+        # the run's planner (seawatch.pipeline.planning) is the live one: "always", for the sectors
+        # and a goal that may come over MAVLink
+        pipeline_options = {"planning": "always" if config.planning.enabled else "off", **options.pipeline}
+        self.pipeline = seawatch.Pipeline.from_config(config, out_dir=options.out_dir, **pipeline_options)
         from seawatch.pipeline.bag_source import CameraGate
 
         # the frames `seawatch run` processes: Pipeline.process takes every frame it is given
         self.camera_gate = CameraGate(config.processing.camera.rate_hz, bool(config.sensors_of_type("gnss")))
         self.cameras = {s.name for s in config.sensors if s.type == "camera" and s.enabled}
         self.outputs: list[Any] = []
-        self.planner = LivePlanner(live.planning, max_distance_m=live.mavlink.max_distance_m) \
-            if live.planning.enabled else None
         self.reports: list[dict] = []
         self.last_plan: Any = None
         self.stopped_by: str | None = None
@@ -195,7 +197,7 @@ class LiveRunner:
             while True:
                 item = self.queues.get(0.1)
                 if item is not None:
-                    self._process(item.message)
+                    self._process(item)
                 elif self._stop.is_set() or (self._sources_done() and self.queues.empty()):
                     break
                 if self.options.duration_s is not None and time.monotonic() - wall0 >= self.options.duration_s:
@@ -210,7 +212,7 @@ class LiveRunner:
             for thread in self._threads:
                 thread.join(timeout=5.0)
             while (item := self.queues.get(0.0)) is not None:  # what the sources delivered before stopping
-                self._process(item.message)
+                self._process(item)
             for signum, handler in previous.items():
                 signal.signal(signum, handler)
             summary = self.pipeline.close()
@@ -236,13 +238,32 @@ class LiveRunner:
                 return MessageStub(message.stamp_ns, message.sensor, kind, reason)
         return message
 
-    def _process(self, message: Any) -> None:
+    @property
+    def planning(self) -> Any:
+        """The run's :class:`seawatch.pipeline.planning.PlanningSink` (``None``: planning off, or
+        before the first message)."""
+        run = self.pipeline.stream
+        sink = None if run is None else run.planning
+        if sink is not None:
+            sink.planner.max_distance_m = self.live.mavlink.max_distance_m  # OBSTACLE_DISTANCE's range
+        return sink
+
+    def _process(self, item: QueueItem) -> None:
+        message = item.message
+        if self.deadlines and self.deadlines.late(message.sensor, time.time_ns() - item.arrived_wall_ns):
+            return  # past its deadline before it started: dropped (counted), docs/live.md
+        run = self.pipeline.stream
+        before = dict(run.timer.seconds) if self.deadlines and run is not None else {}
         reports = self.pipeline.process(self._gated(message))
         for source in self.sources:
             ready = getattr(source, "ready", None)
             if ready is not None and not ready.is_set():
                 ready.set()
         now = time.time_ns()
+        if self.deadlines:
+            after = self.pipeline.stream.timer.seconds
+            self.deadlines.finished(message.sensor, now - item.arrived_wall_ns,
+                                    {k: v - before.get(k, 0.0) for k, v in after.items() if v != before.get(k, 0.0)})
         self.health.processed(message.sensor, message.stamp_ns, (now - self.clock.wall_of(message.stamp_ns)) * 1e-9)
         fox = self.output("foxglove")
         if fox is not None:
@@ -251,7 +272,8 @@ class LiveRunner:
             self._report(report)
 
     def _report(self, report: dict) -> None:
-        plan = self.planner.update(report) if self.planner is not None else None
+        planning = self.planning
+        plan = None if planning is None else planning.state_for(int(report["stamp_ns"]))
         self.last_plan = plan if plan is not None else self.last_plan
         for out in self.outputs:
             try:
@@ -259,15 +281,15 @@ class LiveRunner:
             except Exception:  # noqa: BLE001 - an output never stops the run
                 out.errors += 1
         mav = self.output("mavlink")
-        if mav is not None and mav.goal is not None and self.planner is not None and mav.goal != self.planner.goal:
-            self.planner.set_goal(*mav.goal)
+        if mav is not None and mav.goal is not None and planning is not None and mav.goal != planning.planner.goal:
+            planning.planner.set_goal(*mav.goal)
         self.health.reported((time.time_ns() - self.clock.wall_of(int(report["stamp_ns"]))) * 1e-9)
         if self.options.keep_reports:
             self.reports.append(report)
 
     def _health(self, console: Any) -> dict:
         snapshot = self.health.snapshot(self.clock.stream_now(), self.queues,
-                                        {s.name: dict(s.counts) for s in self.sources})
+                                        {s.name: dict(s.counts) for s in self.sources}, self.deadlines.snapshot())
         fox = self.output("foxglove")
         if fox is not None:
             fox.health(snapshot["stamp_ns"], snapshot)
@@ -283,7 +305,7 @@ class LiveRunner:
                 print(f"seawatch live: closing {out.name}: {type(exc).__name__}: {exc}", file=sys.stderr)
 
     def _summary(self, summary: Any, snapshot: dict, wall_s: float) -> dict:
-        plan = self.last_plan
+        plan, planning = self.last_plan, self.planning
         stopped = self.stopped_by or ("end of replay" if self.options.replay is not None else "sources ended")
         return {
             "stopped_by": stopped,
@@ -298,8 +320,9 @@ class LiveRunner:
             "health": snapshot,
             "sources": {s.name: {"counts": dict(s.counts), "error": s.error} for s in self.sources},
             "outputs": {o.name: {"sent": int(o.sent), "errors": int(o.errors)} for o in self.outputs},
-            "plan": None if plan is None else {"status": plan.status, "replans": self.planner.replans if
-                                               self.planner else 0, "waypoints": len(plan.waypoints_deg),
+            "deadlines": self.deadlines.snapshot(),
+            "plan": None if plan is None else {"status": plan.status, "replans": planning.planner.replans if
+                                               planning else 0, "waypoints": len(plan.waypoints_deg),
                                                "map_entries": plan.map_entries},
             "out_dir": None if self.options.out_dir is None else str(self.options.out_dir),
         }

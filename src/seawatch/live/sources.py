@@ -303,7 +303,14 @@ class VelodynePcapSource(Source):
 
 
 class NavicoSource(Source):
-    """Radar sweeps of a Navico radar (the decoder counts what it rejects: ``stats``)."""
+    """Radar sweeps of a Navico radar. What the decoder rejects (:class:`seawatch.io.navico.
+    NavicoStats`: wrong-length frames and spokes, unknown headers, bad status, non-Navico
+    datagrams) is copied into :attr:`counts` as it is read."""
+
+    #: the decoder's counters copied into ``counts`` (those that are not zero)
+    STATS = ("datagrams", "spoke_frames", "spokes", "unknown_frame_headers", "wrong_length_frames",
+             "wrong_length_spokes", "bad_status_spokes", "no_range_spokes", "non_navico_datagrams",
+             "nmea_datagrams", "stamps_backwards")
 
     def __init__(self, cfg: NavicoSourceConfig, sensor: str, frame_id: str) -> None:
         from seawatch.io.navico import NavicoSocketSource
@@ -313,67 +320,95 @@ class NavicoSource(Source):
         self.source = NavicoSocketSource([(a, int(p)) for a, p in cfg.groups], interface=cfg.interface,
                                          sensor=sensor, frame_id=frame_id, idle_timeout_s=_POLL_S)
 
+    def _copy_stats(self) -> None:
+        stats = self.source.stats
+        for name in self.STATS:
+            if getattr(stats, name):
+                self.counts[name] = int(getattr(stats, name))
+
     def run(self, emit: Emit, stop: threading.Event) -> None:
         while not stop.is_set():
             for sweep in self.source:  # ends after _POLL_S without a datagram: look at stop
                 self.counts["sweeps"] += 1
+                self._copy_stats()
                 emit(self.sensor, sweep)
                 if stop.is_set():
-                    return
+                    break
+            self._copy_stats()
 
     def close(self) -> None:
         self.source.close()
 
 
 class CameraSource(Source):
-    """``uri``: an image folder (read in name order at ``rate_hz``), else OpenCV ``VideoCapture``
-    (a digit is a device index; a file or URL otherwise)."""
+    """``uri``: an image folder (read in name order), else OpenCV ``VideoCapture`` (a digit is a
+    device index; a file or URL otherwise). A folder and a video file end by themselves and are
+    paced (:class:`~seawatch.live.config.CameraSourceConfig`); a device or a stream delivers at
+    its own pace. Frames are stamped with the host clock when handed on, so the stamps increase."""
 
     def __init__(self, cfg: CameraSourceConfig, sensor: str, frame_id: str, rate_hz: float) -> None:
         super().__init__(f"camera:{cfg.uri}", (sensor,))
-        self.sensor, self.frame_id, self.period_s = sensor, frame_id, 1.0 / float(rate_hz)
+        self.sensor, self.frame_id = sensor, frame_id
         folder = Path(cfg.uri)
         self.images = sorted(p for p in folder.iterdir() if p.suffix.lower() in _IMAGE_SUFFIXES) \
             if folder.is_dir() else None
-        self.finite = self.images is not None
+        self.is_file = folder.is_file()
+        self.finite = self.images is not None or self.is_file
         self.capture: Any = None
+        rate = cfg.rate_hz
         if self.images is None:
             import cv2
 
             self.capture = cv2.VideoCapture(int(cfg.uri) if cfg.uri.isdigit() else cfg.uri)
             if not self.capture.isOpened():
                 raise OSError(f"live.sources.{sensor}.uri: OpenCV cannot open {cfg.uri!r}")
+            file_fps = float(self.capture.get(cv2.CAP_PROP_FPS) or 0.0)
+            rate = rate or (file_fps if self.is_file and 0 < file_fps < 1000 else None)
         elif not self.images:
             raise FileNotFoundError(f"live.sources.{sensor}.uri: no images in {folder}")
+        self.period_s = 1.0 / float(rate or rate_hz)
+        self.paced = self.images is not None or self.is_file  # a device or stream paces itself
+        self.intervals_s: list[float] | None = None
+        if self.images is not None and cfg.pace == "mtime":
+            mtimes = [p.stat().st_mtime_ns for p in self.images]
+            self.intervals_s = [max(0.0, (b - a) * 1e-9) for a, b in zip(mtimes[:-1], mtimes[1:], strict=True)]
 
     def _frames(self, stop: threading.Event):
         import cv2
 
         if self.images is not None:
-            for path in self.images:
+            for i, path in enumerate(self.images):
                 bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
                 if bgr is None:
                     self.counts["unreadable"] += 1
                     continue
-                yield bgr
-                if stop.wait(self.period_s):
-                    return
+                yield i, bgr
             return
+        k = 0
         while not stop.is_set():
             ok, bgr = self.capture.read()
             if not ok:  # the end of a file, or a device that went away
                 return
-            yield bgr
+            yield k, bgr
+            k += 1
 
     def run(self, emit: Emit, stop: threading.Event) -> None:
         import cv2
 
         from seawatch.types import CameraFrame
 
-        for bgr in self._frames(stop):
+        due = time.monotonic()
+        for k, bgr in self._frames(stop):
+            if self.paced:  # a file or folder at its rate (or its files' mtime intervals)
+                if stop.wait(max(0.0, due - time.monotonic())):
+                    return
+                intervals = self.intervals_s
+                due += intervals[k] if intervals is not None and k < len(intervals) else self.period_s
             self.counts["frames"] += 1
             emit(self.sensor, CameraFrame(time.time_ns(), self.sensor, self.frame_id,
                                           cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)))
+            if stop.is_set():
+                return
 
     def close(self) -> None:
         if self.capture is not None:

@@ -89,7 +89,9 @@ class RunOptions:
     machine the processes only add copying). ``samples``: camera frames kept for the
     report; ``progress``: a progress bar on stderr; ``perception_mcap`` / ``report_html``: write
     those outputs; ``mcap_cloud_rate_hz``: point clouds per second and sensor copied into
-    ``perception.mcap`` (0 = all); ``history_period_s``: sampling of the report's histories.
+    ``perception.mcap`` (0 = all); ``history_period_s``: sampling of the report's histories;
+    ``planning``: ``"auto"`` plans when the config has a ``planning.goal``, ``"always"`` also
+    without one (``seawatch live``), ``"off"`` never (:mod:`seawatch.pipeline.planning`).
     """
 
     camera_worker: str = "auto"
@@ -100,11 +102,14 @@ class RunOptions:
     report_html: bool = True
     mcap_cloud_rate_hz: float = 2.0
     history_period_s: float = 0.5
+    planning: str = "auto"
 
     def __post_init__(self) -> None:
         for name in ("camera_worker", "reader"):
             if getattr(self, name) not in _MODES:
                 raise ValueError(f"{name}: expected one of {', '.join(_MODES)}, got {getattr(self, name)!r}")
+        if self.planning not in ("auto", "always", "off"):
+            raise ValueError(f"planning: expected one of auto, always, off, got {self.planning!r}")
         if not (math.isfinite(self.mcap_cloud_rate_hz) and self.mcap_cloud_rate_hz >= 0):
             raise ValueError(f"mcap_cloud_rate_hz: must be finite and >= 0, got {self.mcap_cloud_rate_hz}")
         if not self.history_period_s > 0:
@@ -222,6 +227,12 @@ class Run:
                     self.not_yet.append("perception.mcap (seawatch.io.foxglove_mcap is not installed)")
                 else:
                     sinks.append(PerceptionMcapSink(self.options.mcap_cloud_rate_hz))
+        from seawatch.pipeline.planning import planning_sink
+
+        mcap = next((s for s in sinks if isinstance(s, PerceptionMcapSink)), None)
+        self.planning = planning_sink(self.config.planning, self.options.planning, mcap, self.report_sink)
+        if self.planning is not None:  # before the report: it draws the latest plan
+            sinks.append(self.planning)
         sinks.append(self.report_sink)
         if self.collected is not None:
             sinks.append(ReportCollector(self.collected))

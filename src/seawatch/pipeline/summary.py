@@ -20,7 +20,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-__all__ = ["CameraStats", "CpuSeconds", "DegradedSensor", "RunOptionsRecord", "RunSummary",
+__all__ = ["CameraStats", "CpuSeconds", "DegradedSensor", "PlanningStats", "RunOptionsRecord", "RunSummary",
            "StageError", "SCHEMA_DIR", "write_schemas"]
 
 SCHEMA_DIR = Path(__file__).resolve().parent.parent / "schemas"
@@ -75,6 +75,25 @@ class RunOptionsRecord(_Record):
     execution: str = Field("", description="why this execution mode (auto: from the machine)")
 
 
+class PlanningStats(_Record):
+    """The planner in the loop (``planning:`` with a goal; docs/outputs.md, plans.jsonl)."""
+
+    goal: dict[str, float] | None = Field(None, description="latitude_deg, longitude_deg (and east_m, north_m "
+                                          "in the map frame)")
+    plans: int = Field(0, description="A* plans made (one line each in plans.jsonl)")
+    replans: int = Field(0, description="plans after the first")
+    reasons: dict[str, int] = Field(default_factory=dict, description="why each plan was made: first plan, map "
+                                    "changed, goal moved, path blocked, period")
+    ms_per_plan: float | None = Field(None, description="mean wall milliseconds per plan")
+    max_ms_per_plan: float | None = None
+    status: str | None = Field(None, description="the last plan's status (ok, direct, kept, fallback, relaxed goal, "
+                               "hold)")
+    path_length_m: float | None = Field(None, description="length of the last plan's path")
+    reached: bool | None = Field(None, description="the last plan ends within planning.goal_tolerance_m of the goal")
+    unreached_plans: int = Field(0, description="plans that do not reach the goal")
+    map_entries: int | None = Field(None, description="obstacles on the perception map at the last report")
+
+
 class RunSummary(_Record):
     """Everything ``summary.json`` holds about one run."""
 
@@ -120,6 +139,7 @@ class RunSummary(_Record):
     recording: list[str] = Field(
         default_factory=list, description="what a foreign recording set (camera intrinsics from CameraInfo, "
         "mounts from /tf_static, the own-ship topic) and what stays the preset's")
+    planning: PlanningStats | None = Field(None, description="the planner in the loop (null: no planning.goal)")
     warnings: list[str] = Field(default_factory=list)
     not_yet: list[str] = Field(default_factory=list)
     outputs: list[str] = Field(default_factory=list)

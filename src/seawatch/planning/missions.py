@@ -137,6 +137,7 @@ class Navigator:
         self._key: tuple[int, float, float, int] | None = None
         self._t_plan = -math.inf
         self.replans = 0
+        self.replan_reason = ""  # why the current plan was made (first plan, map changed, period ...)
         self.grid: OccupancyGrid | None = None
 
     def _replan(self, t: float, pos: np.ndarray, goal: np.ndarray, world_map: PerceptionMap, stamp_ns: int) -> None:
@@ -175,7 +176,9 @@ class Navigator:
         key = (world_map.version, round(goal[0], 1), round(goal[1], 1), len(self.walls))
         path_blocked = (self.plan is not None and self.plan.ok and self.grid is not None
                         and not segment_free(self.grid, pos, self._carrot(pos)))
-        if key != self._key or t - self._t_plan >= self.replan_s or path_blocked or self.plan is None:
+        reason = self._replan_reason(key, t, path_blocked)
+        if reason is not None:
+            self.replan_reason = reason
             self._replan(t, pos, goal, world_map, stamp_ns)
             self._key = key
         if self.plan is None or not self.plan.ok:
@@ -201,6 +204,20 @@ class Navigator:
             if not clear:
                 note += " cpa-slow"
         return Command(heading, speed, (float(target[0]), float(target[1])), False, note)
+
+    def _replan_reason(self, key: tuple[int, float, float, int], t: float, path_blocked: bool) -> str | None:
+        """Why :meth:`steer` plans again now (``None``: the current plan stands)."""
+        if self.plan is None or self._key is None:
+            return "first plan"
+        if key[1:3] != self._key[1:3]:
+            return "goal moved"
+        if key != self._key:
+            return "map changed"
+        if path_blocked:
+            return "path blocked"
+        if t - self._t_plan >= self.replan_s:
+            return "period"
+        return None
 
     def _keep_old_plan(self, pos: np.ndarray, goal: np.ndarray, plan: PlanResult, grid) -> PlanResult:
         """Hysteresis: keep the current path when it still leads to the same goal through free

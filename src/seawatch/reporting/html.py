@@ -229,7 +229,10 @@ def _map_png(record: RunRecord, plt) -> bytes | None:
     own = _xy(record.ownship)
     tracks = {k: _xy(v) for k, v in record.tracks.items()}
     truth = {k: _xy(v) for k, v in record.truth.items()}
-    data = [a for a in [own, *tracks.values(), *truth.values()] if len(a)]
+    plan = record.plan or {}
+    path = np.asarray(plan.get("path") or [], float).reshape(-1, 2)
+    goal = np.asarray(plan.get("goal") or [], float).reshape(-1, 2)
+    data = [a for a in [own, *tracks.values(), *truth.values(), path, goal] if len(a)]
     land = [np.asarray(p, float).reshape(-1, 2) for p in record.land if len(p) >= 3]
     if not data and not land:
         return None
@@ -278,6 +281,7 @@ def _map_png(record: RunRecord, plt) -> bytes | None:
         heading_deg = math.degrees(math.atan2(step[1], step[0]))
         ax.plot(own[-1, 0], own[-1, 1], marker=(3, 0, heading_deg - 90.0), color="#c0392b", markersize=10,
                 zorder=5)
+    _draw_plan(ax, plt, plan, path, goal)
     box_ratio = (ax.get_position().height * fig.get_figheight()) / (ax.get_position().width * fig.get_figwidth())
     if half[1] / half[0] < box_ratio:  # widen the shorter side of the data to the axes' shape
         half[1] = half[0] * box_ratio
@@ -295,6 +299,21 @@ def _map_png(record: RunRecord, plt) -> bytes | None:
     png = _figure_png(fig)
     plt.close(fig)
     return png
+
+
+def _draw_plan(ax, plt, plan: dict, path: np.ndarray, goal: np.ndarray) -> None:
+    """The planner's latest state: the perception map's safety discs, the A* path, the goal."""
+    labelled = False
+    for east, north, radius, _label in plan.get("entries") or []:
+        ax.add_patch(plt.Circle((east, north), radius, facecolor="#e74c3c", edgecolor="#c0392b", alpha=0.18,
+                                zorder=2, label=None if labelled else "safety radius (map)"))
+        labelled = True
+    if len(path):
+        ax.plot(path[:, 0], path[:, 1], "-o", color="#1e9e4a", linewidth=2.4, markersize=3.5, zorder=6,
+                label=f"planned path ({plan.get('status') or 'plan'})")
+    if len(goal):
+        ax.plot(goal[0, 0], goal[0, 1], "*", color="#f1c40f", markeredgecolor="black", markersize=16, zorder=7,
+                label="goal")
 
 
 # --- sections ----------------------------------------------------------------------------------
@@ -418,7 +437,9 @@ def _map(record: RunRecord, plt) -> str:
         notes.append(_na("no fused tracks"))
     return (head + "".join(notes) + f'<div class="plot"><img alt="bird\'s-eye map" src="{_png_uri(png)}"></div>'
             "<p class=\"legend\">ENU metres from the configured origin; circle: start, triangle: end of the own "
-            "ship's path; dots / squares: last position of a track / truth object.</p></section>")
+            "ship's path; dots / squares: last position of a track / truth object"
+            + ("; green: the latest A* plan to the goal (star), red discs: the perception map's safety radii"
+               if record.plan else "") + ".</p></section>")
 
 
 def _timing(record: RunRecord) -> str:

@@ -61,3 +61,6 @@ class RunRecord:
     stage_seconds: dict[str, float] = field(default_factory=dict)
     evaluation: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
     summary: Any = field(default_factory=dict)  # a RunSummary, or the plain dict of an older record
+    #: the latest plan (planning.goal): ``path`` ([[e, n], ...]), ``goal`` ([e, n]), ``status``,
+    #: ``entries`` (``(e, n, safety radius, label)`` of the perception map); None without planning
+    plan: dict[str, Any] | None = None

@@ -186,18 +186,131 @@ class MarineRadarConfig(_Sensor):
         return self.max_range_m / self.range_cells
 
 
+SPEED_OF_LIGHT_M_S = 299_792_458.0
+
+
 class MmWaveRadarConfig(_Sensor):
-    """A 77 GHz FMCW radar (TI AWR1843-like) that outputs a point list."""
+    """A 77 GHz FMCW radar (TI AWR1843-like) that outputs a point list.
+
+    The chirp fields describe the profile the sensor transmits (TDM-MIMO: the transmitters
+    take turns, one chirp each per loop); the validator checks that they produce the
+    ``max_range_m``, ``*_resolution_*`` and ``max_velocity_mps`` the point-level simulator
+    uses (within 2 %). The defaults are the RISFNet paper's AWR1843 (section 4.1): 30 m,
+    0.04 m, 4.10 m/s, 0.03 m/s. The signal-level path (:mod:`seawatch.sim.mmwave_adc`,
+    :mod:`seawatch.radar`) processes the first ``adc_path_*`` samples and chirps of that
+    profile (same slope, sample rate and chirp period: same maximum range and velocity,
+    coarser resolutions), see docs/mmwave.md.
+    """
 
     type: Literal["mmwave_radar"] = "mmwave_radar"
     model: str = "AWR1843"
     max_range_m: PositiveFloat = 30.0
     range_resolution_m: PositiveFloat = 0.04
     velocity_resolution_mps: PositiveFloat = 0.03
-    max_velocity_mps: PositiveFloat = 5.0
+    max_velocity_mps: PositiveFloat = 4.10
     azimuth_fov_deg: Annotated[float, Field(gt=0, le=180)] = 120.0
     elevation_fov_deg: Annotated[float, Field(gt=0, le=180)] = 30.0
     azimuth_resolution_deg: PositiveFloat = 15.0
+    carrier_frequency_hz: PositiveFloat = Field(77e9, description="chirp start frequency, Hz")
+    bandwidth_hz: PositiveFloat = Field(3.75e9, description="frequency swept over ramp_time_s, Hz")
+    ramp_time_s: PositiveFloat = Field(75e-6, description="chirp ramp duration, s")
+    idle_time_s: NonNegativeFloat = Field(4.13e-6, description="idle time between chirps, s")
+    adc_samples_per_chirp: int = Field(750, gt=0, description="complex ADC samples per chirp")
+    sample_rate_hz: PositiveFloat = Field(10e6, description="complex ADC sample rate, Hz")
+    chirps_per_frame: int = Field(273, gt=0, description="chirp loops per frame (one chirp per Tx each)")
+    tx_azimuth_antennas: int = Field(2, gt=0, description="Tx in the azimuth row (2 on the AWR1843)")
+    tx_elevation_antennas: Literal[0, 1] = Field(
+        1, description="elevated Tx (lambda/2 up): its virtual row gives a crude elevation"
+    )
+    rx_antennas: int = Field(4, gt=0, description="Rx antennas, lambda/2 apart")
+    adc_path_samples_per_chirp: int = Field(
+        256, gt=0, description="samples per chirp the signal-level path synthesises and processes"
+    )
+    adc_path_chirps_per_frame: int = Field(64, gt=0, description="chirp loops the signal-level path uses")
+    angle_fft_size: int = Field(64, ge=8, description="zero-padded angle FFT length")
+    multi_object_beamforming: Annotated[float, Field(ge=0, le=1)] = Field(
+        0.5, description="another azimuth peak of a cell above this fraction of its strongest "
+        "(power) is one more point (TI SDK multiObjBeamForming; 1: strongest only)"
+    )
+    cfar_kind: Literal["ca", "os"] = Field("ca", description="cell-averaging or ordered-statistic CFAR")
+    cfar_guard_cells: tuple[Annotated[int, Field(ge=0)], Annotated[int, Field(ge=0)]] = Field(
+        (2, 1), description="guard cells each side, (range, Doppler)"
+    )
+    cfar_training_cells: tuple[Annotated[int, Field(ge=1)], Annotated[int, Field(ge=1)]] = Field(
+        (6, 3), description="training cells each side beyond the guard, (range, Doppler)"
+    )
+    cfar_threshold_db: FiniteFloat = Field(
+        6.0, description="threshold factor: a cell is detected above this much over its noise estimate"
+    )
+    cfar_os_rank: Annotated[float, Field(gt=0, le=1)] = Field(
+        0.75, description="OS-CFAR: the noise estimate is this quantile of the training cells"
+    )
+
+    @property
+    def wavelength_m(self) -> float:
+        return SPEED_OF_LIGHT_M_S / self.carrier_frequency_hz
+
+    @property
+    def tx_antennas(self) -> int:
+        return self.tx_azimuth_antennas + self.tx_elevation_antennas
+
+    @property
+    def chirp_period_s(self) -> float:
+        """Start-to-start time of two chirps of one loop (different Tx)."""
+        return self.ramp_time_s + self.idle_time_s
+
+    @property
+    def chirp_max_range_m(self) -> float:
+        """Range whose beat frequency is the complex sample rate: f_s c / (2 slope)."""
+        return self.sample_rate_hz * SPEED_OF_LIGHT_M_S * self.ramp_time_s / (2.0 * self.bandwidth_hz)
+
+    @property
+    def chirp_max_velocity_mps(self) -> float:
+        """Unambiguous range rate lambda / (4 T_loop), T_loop = tx_antennas chirp periods."""
+        return self.wavelength_m / (4.0 * self.tx_antennas * self.chirp_period_s)
+
+    def chirp_range_resolution_m(self, samples: int) -> float:
+        """c / (2 B_sampled) for ``samples`` ADC samples of the ramp."""
+        sampled = self.bandwidth_hz / self.ramp_time_s * samples / self.sample_rate_hz
+        return SPEED_OF_LIGHT_M_S / (2.0 * sampled)
+
+    def chirp_velocity_resolution_mps(self, chirps: int) -> float:
+        return 2.0 * self.chirp_max_velocity_mps / chirps
+
+    @model_validator(mode="after")
+    def _chirp_consistent(self):
+        def off(value: float, expected: float) -> bool:
+            return abs(value - expected) > 0.02 * expected
+
+        if self.adc_samples_per_chirp / self.sample_rate_hz > self.ramp_time_s * (1 + 1e-9):
+            raise ValueError(
+                f"adc_samples_per_chirp: {self.adc_samples_per_chirp} samples at sample_rate_hz "
+                f"{self.sample_rate_hz:g} last longer than ramp_time_s {self.ramp_time_s:g}"
+            )
+        checks = (
+            ("range_resolution_m", self.range_resolution_m,
+             self.chirp_range_resolution_m(self.adc_samples_per_chirp), "bandwidth_hz, sample_rate_hz"),
+            ("max_velocity_mps", self.max_velocity_mps, self.chirp_max_velocity_mps,
+             "carrier_frequency_hz, ramp_time_s, idle_time_s, Tx antennas"),
+            ("velocity_resolution_mps", self.velocity_resolution_mps,
+             self.chirp_velocity_resolution_mps(self.chirps_per_frame), "chirps_per_frame"),
+        )
+        for name, value, expected, source in checks:
+            if off(value, expected):
+                raise ValueError(f"{name} {value:g} disagrees with the chirp ({source}): {expected:.4g}")
+        if self.max_range_m > 1.01 * self.chirp_max_range_m:
+            raise ValueError(
+                f"max_range_m {self.max_range_m:g} exceeds the chirp's {self.chirp_max_range_m:.4g} m "
+                "(sample_rate_hz * c * ramp_time_s / (2 bandwidth_hz))"
+            )
+        frame_s = self.chirps_per_frame * self.tx_antennas * self.chirp_period_s
+        if frame_s > 1.0 / self.rate_hz:
+            raise ValueError(f"chirps_per_frame: the chirps last {frame_s:.3g} s, longer than 1/rate_hz")
+        if self.adc_path_samples_per_chirp > self.adc_samples_per_chirp:
+            raise ValueError("adc_path_samples_per_chirp must not exceed adc_samples_per_chirp")
+        if self.adc_path_chirps_per_frame > self.chirps_per_frame:
+            raise ValueError("adc_path_chirps_per_frame must not exceed chirps_per_frame")
+        return self
 
 
 class ImuConfig(_Sensor):

@@ -185,6 +185,10 @@ class Scenario(_Model):
     ownship: OwnshipSpec = OwnshipSpec()
     objects: list[ObjectSpec] = Field(default_factory=list)
     land: list[LandSpec] = Field(default_factory=list)
+    mmwave_model: Literal["points", "adc"] = Field(
+        "points", description="mmWave simulator: points (statistical point lists, fast) or adc "
+        "(ADC cube through the FMCW chain, docs/mmwave.md)"
+    )
 
 
 def parse_scenario(data, source: str = "<scenario>") -> Scenario:

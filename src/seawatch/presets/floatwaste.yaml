@@ -35,6 +35,27 @@ sensors:
     range_resolution_m: 0.04
     velocity_resolution_mps: 0.03
     max_velocity_mps: 4.10
+    # the AWR1843 chirp behind those figures (TDM-MIMO, 3 Tx x 4 Rx): slope 50 MHz/us,
+    # 750 complex samples at 10 Msps (3.75 GHz sampled: 0.04 m, 30 m), chirp period
+    # 79.13 us x 3 Tx (4.10 m/s), 273 loops (0.03 m/s); the signal-level path uses the first
+    # 256 samples and 64 loops (0.117 m, 0.128 m/s), see docs/mmwave.md
+    carrier_frequency_hz: 77.0e+9
+    bandwidth_hz: 3.75e+9
+    ramp_time_s: 75.0e-6
+    idle_time_s: 4.13e-6
+    adc_samples_per_chirp: 750
+    sample_rate_hz: 10.0e+6
+    chirps_per_frame: 273
+    tx_azimuth_antennas: 2
+    tx_elevation_antennas: 1
+    rx_antennas: 4
+    adc_path_samples_per_chirp: 256
+    adc_path_chirps_per_frame: 64
+    cfar_kind: ca
+    cfar_guard_cells: [2, 1]
+    cfar_training_cells: [6, 3]
+    cfar_threshold_db: 6.0
+    cfar_os_rank: 0.75
     mount: {x_m: 0.7, y_m: 0.0, z_m: 0.5}
   - type: imu
     name: imu

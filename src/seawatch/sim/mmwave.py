@@ -156,7 +156,7 @@ class MmWaveSimulator:
             if rng_c - radius > cfg.max_range_m or abs(az_c) - math.asin(min(1.0, radius / max(rng_c, 1e-6))) \
                     > self.half_azimuth:
                 continue
-            hits = self._visible_surface(scene, i, origin)
+            hits = self.visible_surface(scene, i, origin)
             rel_v = scene.velocities0[i] - v_sensor
             entry = {"id": int(oid), "type": otype.name, "position": [float(v) for v in c_loc],
                      "range_m": float(np.linalg.norm(c_loc)), "azimuth": az_c, "n_points": 0,
@@ -223,7 +223,7 @@ class MmWaveSimulator:
                  "objects": truth_objects}
         return [SimSample(cloud, truth)]
 
-    def _visible_surface(self, scene: Scene, i: int, origin: np.ndarray) -> np.ndarray:
+    def visible_surface(self, scene: Scene, i: int, origin: np.ndarray) -> np.ndarray:
         """World points of object ``i`` that the sensor sees (a ray grid over its cylinder)."""
         otype = scene.types[i]
         c = scene.positions0[i]

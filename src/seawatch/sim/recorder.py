@@ -159,6 +159,8 @@ def build_simulators(world, with_masks: bool = False) -> tuple[list[SensorSimula
             skipped.append(f"sensor {cfg.name!r}: no simulator for type {cfg.type!r}; skipped")
             continue
         module_name, class_name = SIMULATOR_CLASSES[cfg.type]
+        if cfg.type == "mmwave_radar" and getattr(world.scenario, "mmwave_model", "points") == "adc":
+            module_name, class_name = "seawatch.sim.mmwave_adc", "MmWaveAdcSimulator"
         try:
             module = importlib.import_module(module_name)
         except ModuleNotFoundError as exc:

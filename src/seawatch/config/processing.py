@@ -33,6 +33,7 @@ __all__ = [
     "QualityConfig",
     "LidarChainConfig",
     "MarineRadarChainConfig",
+    "MmWaveProcessingConfig",
     "MmWaveChainConfig",
     "CameraChainConfig",
     "ProcessingConfig",
@@ -278,14 +279,53 @@ class MarineRadarChainConfig(_MarineRadarFields):
         "is chart_beam_arc)")
 
 
-class MmWaveChainConfig(_RadarFields):
-    """``processing.mmwave_radar``: the point list of a 77 GHz radar through the radar cloud chain.
+class _MmWaveFields(_RadarFields):
+    """The fields of :class:`MmWaveProcessingConfig` and :class:`MmWaveChainConfig`: the point
+    tests of :mod:`seawatch.pointcloud.mmwave` before clustering (both off by default)."""
 
-    Range crop (the water clutter of the lower beam edge lies within a few metres), planar
-    clustering, land filter; no CFAR (the radar's own firmware ran it).
-    """
+    min_rcs_m2: _NonNegative = Field(
+        0.0, description="points whose radar cross-section (from power and range, the radar "
+        "equation) is below this are water clutter (m2; a bottle is 0.01, the clutter of the lower "
+        "beam edge 1e-6..1e-4; 0 disables)")
+    rcs_reference_power_db: float = Field(
+        20.0, description="the radar's calibration: the power (dB over the noise floor) a 0.01 m2 "
+        "reflector gives at 10 m")
+    max_radial_ground_speed_mps: _Positive | None = Field(
+        None, description="points whose Doppler, own motion removed, says they move radially over "
+        "ground faster than this are dropped (m/s; a floating object drifts; unset: off, since a "
+        "moving boat is an obstacle too)")
+    max_velocity_mps: _Positive | None = Field(
+        None, description="the radar's unambiguous Doppler (m/s; unset: the sensor's "
+        "max_velocity_mps)")
+
+
+class MmWaveProcessingConfig(_MmWaveFields):
+    """mmWave chain: range and azimuth crop, RCS floor, Doppler test, clustering, land filter
+    (:class:`seawatch.pointcloud.mmwave.MmWaveObstacleDetector`)."""
 
     min_range_m: _NonNegative = 3.0
+    max_range_m: _Positive = 30.0
+    azimuth_limit_deg: Annotated[float, Field(gt=0, le=180)] = 60.0
+    cluster_distance_m: _Positive = 1.5
+    cluster_min_points: int = Field(2, ge=1)
+    land_max_area_m2: _Positive = 200.0
+    range_sigma_m: _Positive = 0.3
+    bearing_sigma_rad: _Positive = 0.13
+    cfar_method: str = Field("none", pattern="^(none|ca|go|so)$")
+    chart_beam_margin: bool = False
+
+
+class MmWaveChainConfig(_MmWaveFields):
+    """``processing.mmwave_radar``: the point list of a 77 GHz radar through
+    :mod:`seawatch.pointcloud.mmwave`.
+
+    Range crop (the water clutter of the lower beam edge lies within a few metres), the
+    optional RCS floor and Doppler test, planar clustering, land filter; no CFAR (the radar's
+    own firmware ran it). The defaults need two points per cluster beyond 3 m; the floatwaste
+    preset takes single returns from 1 m with the RCS floor (docs/tracking.md, "Floating waste").
+    """
+
+    min_range_m: _NonNegative = Field(3.0, description="blind zone and near clutter (m)")
     max_range_m: _Positive | None = Field(None, description="crop (m); unset: the sensor's max_range_m")
     azimuth_limit_deg: Annotated[float, Field(gt=0, le=180)] | None = Field(
         None, description="half-angle (deg); unset: half the sensor's azimuth_fov_deg")
@@ -385,16 +425,18 @@ class ProcessingConfig(_Model):
                 data[key] = float(value)
         return RadarProcessingConfig(**data)
 
-    def mmwave_for(self, sensor) -> RadarProcessingConfig:
-        """The radar cloud chain's parameters for a :class:`~seawatch.config.MmWaveRadarConfig`."""
-        data = _stage_fields(self.mmwave_radar, RadarProcessingConfig)
+    def mmwave_for(self, sensor) -> MmWaveProcessingConfig:
+        """The mmWave chain's parameters for a :class:`~seawatch.config.MmWaveRadarConfig`."""
+        data = _stage_fields(self.mmwave_radar, MmWaveProcessingConfig)
+        if data["max_velocity_mps"] is None:
+            data["max_velocity_mps"] = sensor.max_velocity_mps
         if data["max_range_m"] is None:
             data["max_range_m"] = sensor.max_range_m
         if data["azimuth_limit_deg"] is None:
             data["azimuth_limit_deg"] = min(180.0, sensor.azimuth_fov_deg / 2)
         if data["bearing_sigma_rad"] is None:
             data["bearing_sigma_rad"] = math.radians(sensor.azimuth_resolution_deg) / 2
-        return RadarProcessingConfig(**data)
+        return MmWaveProcessingConfig(**data)
 
     def chart_margin_m(self, kind: str) -> float:
         """How far charted land is grown before masking the chain of sensor type ``kind``."""

@@ -249,6 +249,13 @@ class FusionConfig(StrictModel):
         "False: they only confirm and label an obstacle, and an obstacle lives only while a "
         "ranging (position) sensor's track supports it",
     )
+    camera_start_max_range_sigma_m: PositiveFloat | None = Field(
+        None,
+        description="a confirmed track of a bearing(-range) sensor (a camera with flat-water / "
+        "horizon range) whose largest position sigma is at most this (m) starts a fused obstacle "
+        "and gives its position while no ranging sensor's track is bound to it; a poorer one "
+        "waits for a radar track to gate with it; None: only initiating sensors start obstacles",
+    )
     merge_distance_m: NonNegativeFloat = Field(
         0.0,
         description="fused obstacles with disjoint sensors closer than this (and moving alike, "
@@ -330,17 +337,33 @@ def fusion_config_from_dict(data, source: str = "fusion") -> FusionConfig:
     return validate_model(FusionConfig, data, source, ConfigError)
 
 
+#: track management a sensor's section may set for its own tracker (unset: tracking.tracker's)
+_TRACK_MANAGEMENT = ("confirm_hits", "confirm_window", "delete_after_misses")
+
+
 class SensorTrackingConfig(_SensorModelFields):
     """A sensor's measurement model in the ``tracking:`` section; ``max_range_m`` unset means
-    the sensor's own ``max_range_m`` (else unlimited)."""
+    the sensor's own ``max_range_m`` (else unlimited). The track management fields, when set,
+    replace ``tracking.tracker``'s for this sensor's own (phase-one) tracker: a radar whose
+    small targets flicker (a bottle gives a return in a third to nine tenths of the 10 Hz
+    scans) needs a longer M-of-N window than a lidar."""
 
     max_range_m: PositiveFloat | None = Field(
         None, description="detections farther away are dropped (m); unset: the sensor's max range"
     )
+    confirm_hits: int | None = Field(None, ge=1, description="M of M-of-N confirmation (unset: tracking.tracker's)")
+    confirm_window: int | None = Field(None, ge=1, description="N of M-of-N confirmation (unset: tracking.tracker's)")
+    delete_after_misses: int | None = Field(
+        None, ge=1, description="consecutive missed scans before deletion (unset: tracking.tracker's)"
+    )
+
+    def track_management(self) -> dict[str, int]:
+        """The track management fields this section sets."""
+        return {k: v for k in _TRACK_MANAGEMENT if (v := getattr(self, k)) is not None}
 
     def resolve(self, sensor_max_range_m: float | None = None) -> SensorModelConfig:
         """The concrete :class:`SensorModelConfig` the tracker takes."""
-        data = self.model_dump()
+        data = self.model_dump(exclude=set(_TRACK_MANAGEMENT))
         if data["max_range_m"] is None:
             data["max_range_m"] = sensor_max_range_m if sensor_max_range_m is not None else 1.0e4
         return SensorModelConfig(**data)
@@ -371,6 +394,10 @@ class TrackingConfig(StrictModel):
         1.0, description="an obstacle's speed and course are reported once the standard deviation of "
         "its horizontal velocity is at most this (m/s); null before (a new track's velocity is its "
         "prior); None: always reported")
+    scoring_range_m: PositiveFloat = Field(
+        100.0, description="the online evaluation of a simulated run scores the tracks of the objects "
+        "within this distance of the own ship (m; 100: the lidar's reach; the floatwaste preset: 30, "
+        "its radar's)")
     tracker: TrackerSettings = TrackerSettings()
     lidar: SensorTrackingConfig = SensorTrackingConfig(
         measurement="position", position_sigma_m=0.5, cluster_radius_m=3.0
@@ -405,29 +432,44 @@ class TrackingConfig(StrictModel):
                 merged[name] = {**default.model_dump(exclude_unset=True), **given}
         return merged
 
-    def sensor_model(
-        self, name: str, kind: str, sensor_max_range_m: float | None = None
-    ) -> SensorModelConfig:
-        """The measurement model of sensor ``name`` of platform type ``kind``."""
+    def sensor_section(self, name: str, kind: str) -> SensorTrackingConfig:
+        """The ``tracking:`` entry of sensor ``name`` of platform type ``kind``."""
         if name in self.sensors:
-            return self.sensors[name].resolve(sensor_max_range_m)
+            return self.sensors[name]
         if kind not in _KIND_FIELDS:
             raise ValueError(
                 f"tracking: sensor {name!r} of type {kind!r} has no tracker "
                 f"(tracked types: {', '.join(_KIND_FIELDS)})"
             )
-        model: SensorTrackingConfig = getattr(self, _KIND_FIELDS[kind])
-        return model.resolve(sensor_max_range_m)
+        section: SensorTrackingConfig = getattr(self, _KIND_FIELDS[kind])
+        return section
+
+    def sensor_model(
+        self, name: str, kind: str, sensor_max_range_m: float | None = None
+    ) -> SensorModelConfig:
+        """The measurement model of sensor ``name`` of platform type ``kind``."""
+        return self.sensor_section(name, kind).resolve(sensor_max_range_m)
 
     def tracker_config(
         self, sensors: dict[str, tuple[str, float | None]]
     ) -> TrackerConfig:
         """A :class:`TrackerConfig` for ``sensors`` (name -> (platform type, max range or None)):
-        one entry for a phase-one tracker, several for a single-stage one."""
+        one entry for a phase-one tracker (with that sensor's track management, if it sets
+        any), several for a single-stage one (which shares ``tracking.tracker``'s)."""
         models = {
             name: self.sensor_model(name, kind, max_range) for name, (kind, max_range) in sensors.items()
         }
-        return TrackerConfig(sensors=models, **self.tracker.model_dump())
+        settings = self.tracker.model_dump()
+        own = {name: self.sensor_section(name, kind).track_management() for name, (kind, _) in sensors.items()}
+        if len(sensors) == 1:
+            settings.update(*own.values())
+        elif any(own.values()):
+            named = ", ".join(f"{n} ({', '.join(v)})" for n, v in own.items() if v)
+            raise ValueError(
+                f"tracking: a single-stage tracker of {len(sensors)} sensors shares tracking.tracker's "
+                f"track management, but {named} set their own"
+            )
+        return TrackerConfig(sensors=models, **settings)
 
 
 #: tracking settings of data sets that are not a seawatch platform (``autoferry``)

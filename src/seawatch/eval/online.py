@@ -7,7 +7,8 @@ give:
 
 * **tracking**: GOSPA (c = 20 m, p = 2, alpha = 2), coverage, breaks, switches, false tracks
   and RMSE per sensor tracker and fused (:class:`~seawatch.eval.metrics.TrackScorer`), over the
-  objects within ``scoring_range_m`` of the own ship, at each world-truth stamp;
+  objects within ``scoring_range_m`` of the own ship, at each world-truth stamp; with an
+  ``in_view`` rule, how often a tracker had no estimate while an object was in view;
 * **horizon**: position and angle errors against the simulator's line
   (:func:`seawatch.eval.horizon.line_errors`);
 * **camera detection**: COCO 101-point AP50 / AP35 (:func:`seawatch.eval.detection.evaluate_detections`)
@@ -22,6 +23,7 @@ from __future__ import annotations
 
 import math
 from collections import defaultdict
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -43,17 +45,26 @@ class OnlineEvaluation:
 
     ``trackers``: names of the per-sensor trackers (``"fused"`` is added); ``cameras``: name ->
     :class:`~seawatch.config.CameraConfig`; ``cloud_ranges_m``: point-cloud sensor -> max range
-    (its range bands); ``detect_scale``: shown in the detection table.
+    (its range bands); ``detect_scale``: shown in the detection table; ``in_view``: (own-ship
+    truth, ``(n, 2)`` object positions) -> which of them some sensor could see;
+    ``cloud_min_points``: point-cloud sensor -> returns an object must give in a frame to be
+    asked for (:func:`seawatch.eval.pointcloud.min_truth_points`; default 5).
     """
 
     def __init__(self, trackers, cameras: dict[str, Any], cloud_ranges_m: dict[str, float],
-                 detect_scale: float = 1.0, scoring_range_m: float = SCORING_RANGE_M):
+                 detect_scale: float = 1.0, scoring_range_m: float = SCORING_RANGE_M,
+                 in_view: Callable[[dict, np.ndarray], np.ndarray] | None = None,
+                 cloud_min_points: dict[str, int] | None = None):
         self.scorers = {name: TrackScorer() for name in [*trackers, "fused"]}
         self.cameras = dict(cameras)
         self.cloud_ranges_m = dict(cloud_ranges_m)
+        self.cloud_min_points = dict(cloud_min_points or {})
         self.detect_scale = float(detect_scale)
         self.scoring_range_m = float(scoring_range_m)
         self.truth_times = 0
+        self.in_view = in_view
+        self.view_times = 0  # world-truth stamps with an object in view
+        self.empty_in_view: dict[str, int] = {name: 0 for name in self.scorers}
         self._camera_truth: dict[tuple[str, int], dict] = {}
         self._camera_results: dict[tuple[str, int], Any] = {}
         self._camera_frames: dict[str, list[tuple[int, dict, Any]]] = defaultdict(list)
@@ -70,6 +81,10 @@ class OnlineEvaluation:
                   if math.dist(o["position"][:2], own) < self.scoring_range_m}
         for name, scorer in self.scorers.items():
             scorer.add(stamp_ns, truths, estimates.get(name, {}))
+        if self.in_view is not None and truths and np.any(self.in_view(data["ownship"], np.stack(list(truths.values())))):
+            self.view_times += 1
+            for name in self.scorers:
+                self.empty_in_view[name] += int(not estimates.get(name))
 
     def camera_truth(self, sensor: str, stamp_ns: int, data: dict) -> None:
         key = (sensor, stamp_ns)
@@ -118,7 +133,8 @@ class OnlineEvaluation:
         if item is None:
             return
         dets, ids = item
-        evaluate_frame(dets, data.get("objects", []), self.cloud_counts[sensor], self.bands(sensor), ids)
+        evaluate_frame(dets, data.get("objects", []), self.cloud_counts[sensor], self.bands(sensor), ids,
+                       min_truth_points=self.cloud_min_points.get(sensor, 5))
 
     def bands(self, sensor: str) -> tuple[float, ...]:
         max_range = float(self.cloud_ranges_m.get(sensor, 100.0))
@@ -134,6 +150,8 @@ class OnlineEvaluation:
         for name, scorer in self.scorers.items():
             summary = scorer.summary()
             summary.pop("per_target", None)
+            if self.in_view is not None:
+                summary["empty_in_view_fraction"] = self.empty_in_view[name] / self.view_times if self.view_times else None
             out[name] = summary
         return out
 
@@ -147,6 +165,10 @@ class OnlineEvaluation:
                  "missed": s["gospa_missed"], "false": s["gospa_false"], "coverage": s["coverage"],
                  "track breaks": s["track_breaks"], "id switches": s["id_switches"],
                  "false tracks": s["false_tracks"], "RMSE m": s["rmse_m"]} for name, s in scores.items()]
+        if self.view_times:
+            tables["Empty estimates while an object is in view (fused: empty obstacle reports)"] = [
+                {"sensor": name, "times in view": self.view_times, "empty": self.empty_in_view[name],
+                 "empty fraction": self.empty_in_view[name] / self.view_times} for name in self.scorers]
         horizon_rows, det_rows = self._camera_tables()
         if horizon_rows:
             tables["Horizon error against the simulator's line (centre column)"] = horizon_rows
@@ -200,7 +222,8 @@ class OnlineEvaluation:
         rows = []
         for sensor, counts in sorted(self.cloud_counts.items()):
             for band, m in summarize(counts, self.bands(sensor)).items():
-                rows.append({"sensor": sensor, "band m": band, "TP": m["tp"], "FP": m["fp"], "FN": m["fn"],
+                rows.append({"sensor": sensor, "band m": band, "truth: returns >=": self.cloud_min_points.get(sensor, 5),
+                             "TP": m["tp"], "FP": m["fp"], "FN": m["fn"],
                              "precision": m["precision"], "recall": m["recall"],
                              "centroid RMSE m": m["centroid_rmse_m"]})
         return rows

@@ -4,8 +4,9 @@ Clusters are matched to ground-truth objects by the per-point ``object_id`` majo
 points (a detection whose majority is an object id > 0 is a true positive for that object,
 once; a second detection of the same object, or one whose majority is sea/land, is a false
 positive). Ground truth per frame: the objects of the sensor's truth message with at least
-``min_truth_points`` labelled points in the raw cloud (lidar) or flagged ``detectable``
-(radar). A detection whose majority is a real object that is not in that truth (an object
+``min_truth_points`` labelled points in the raw cloud (lidar: 5; mmWave radar: 1, since a
+floating bottle gives at most one return per frame and the chain takes single returns:
+:data:`MIN_TRUTH_POINTS`) or flagged ``detectable`` (marine radar). A detection whose majority is a real object that is not in that truth (an object
 with fewer points than the rule asks, or a radar object flagged not ``detectable``) is neither
 a true nor a false positive: it is counted as ``ignored`` (the "don't care" of KITTI), since
 finding a real object is no false alarm. Per range band: precision, recall and centroid RMSE
@@ -19,10 +20,21 @@ from collections import defaultdict
 
 import numpy as np
 
-__all__ = ["LIDAR_BANDS_M", "RADAR_BANDS_M", "BandCounts", "evaluate_frame", "lidar_bands_m", "summarize"]
+__all__ = ["LIDAR_BANDS_M", "RADAR_BANDS_M", "MIN_TRUTH_POINTS", "BandCounts", "evaluate_frame",
+           "lidar_bands_m", "min_truth_points", "summarize"]
 
 LIDAR_BANDS_M = (0.0, 10.0, 20.0, 40.0, 60.0)
 RADAR_BANDS_M = (0.0, 250.0, 500.0, 1000.0, math.inf)
+#: returns an object must give in a frame's raw cloud to be asked for, per sensor type (the one
+#: "visible to a point-cloud sensor" rule; the marine radar uses the simulator's ``detectable``)
+MIN_TRUTH_POINTS = {"lidar": 5, "mmwave_radar": 1}
+
+
+def min_truth_points(sensor_type: str) -> int:
+    """Returns an object must give in a frame to be asked for (:data:`MIN_TRUTH_POINTS`)."""
+    if sensor_type not in MIN_TRUTH_POINTS:
+        raise ValueError(f"sensor type {sensor_type!r}: no point-cloud truth rule (known: {', '.join(MIN_TRUTH_POINTS)})")
+    return MIN_TRUTH_POINTS[sensor_type]
 
 
 def lidar_bands_m(max_range_m: float) -> tuple[float, ...]:
@@ -190,17 +202,23 @@ def evaluate_sensor(frames, world, sensor: str, *, chart: bool = False, processi
     rule before issue 16). ``chart_margin_m``: instead of the config's
     ``processing.<kind>.chart_margin_m``."""
     from seawatch.pointcloud import ChartMask, LidarObstacleDetector, RadarObstacleDetector
+    from seawatch.pointcloud.mmwave import MmWaveObstacleDetector
 
     cfg_sensor = world.config.sensor(sensor)
     radar = cfg_sensor.type == "marine_radar"
     chains = world.config.processing
     margin = chains.chart_margin_m(cfg_sensor.type) if chart_margin_m is None else float(chart_margin_m)
     mask = ChartMask([m.polygon for m in world.land], margin_m=margin) if chart and world.land else None
-    det: LidarObstacleDetector | RadarObstacleDetector
+    det: LidarObstacleDetector | RadarObstacleDetector | MmWaveObstacleDetector
     bands: tuple[float, ...]
+    min_points = 5
     if radar:
         det = RadarObstacleDetector(processing or chains.marine_radar_for(cfg_sensor), mask)
         bands = RADAR_BANDS_M
+    elif cfg_sensor.type == "mmwave_radar":  # no vessel velocity here: the Doppler test is skipped
+        det = MmWaveObstacleDetector(processing or chains.mmwave_for(cfg_sensor), mask)
+        bands = lidar_bands_m(float(cfg_sensor.max_range_m))
+        min_points = min_truth_points(cfg_sensor.type)
     else:
         det = LidarObstacleDetector(processing or chains.lidar_for(cfg_sensor), mask)
         bands = lidar_bands_m(float(cfg_sensor.max_range_m))
@@ -225,7 +243,7 @@ def evaluate_sensor(frames, world, sensor: str, *, chart: bool = False, processi
         else:
             result = det.run(cloud, pose)
         evaluate_frame(result.detections, truth.get("objects", []), counts, bands,
-                       cloud.fields.get("object_id") if not radar else None, radar=radar,
+                       cloud.fields.get("object_id") if not radar else None, min_points, radar=radar,
                        resolution=resolution, unresolved=unresolved)
         n += 1
     summary = summarize(counts, bands)

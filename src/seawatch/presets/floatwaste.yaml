@@ -67,3 +67,27 @@ sensors:
     topic: /gnss/fix
     frame_id: gnss_link
     rate_hz: 5
+# Floating waste end to end (docs/tracking.md, "Floating waste"): a bottle gives at most one
+# mmWave return per frame, in a third to nine tenths of the frames within 20 m; the chain takes
+# single returns from the radar's 1 m blind zone on and drops the water clutter of the lower beam
+# edge by its radar cross-section; the radar tracker confirms 3 hits in 8 scans and coasts 10;
+# the camera's flat-water range (0.4-1.8 m sigma within 30 m) may start a fused obstacle.
+processing:
+  mmwave_radar:
+    min_range_m: 1.0
+    cluster_min_points: 1
+    cluster_distance_m: 1.0
+    min_rcs_m2: 0.001
+    bearing_sigma_rad: 0.06
+tracking:
+  scoring_range_m: 30
+  tracker:
+    initial_speed_sigma_mps: 1.0
+    process_noise_mps2: 0.2
+  mmwave_radar:
+    cluster_radius_m: 0.5
+    confirm_hits: 3
+    confirm_window: 8
+    delete_after_misses: 10
+  fusion:
+    camera_start_max_range_sigma_m: 2.0

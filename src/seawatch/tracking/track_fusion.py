@@ -7,7 +7,13 @@ Each fused obstacle holds at most one confirmed track per sensor. At every fusio
 2. existing bindings are kept while the track lives; unbound tracks of each sensor are matched
    to the obstacles that have no track of that sensor yet by the chi-square gate on the
    Mahalanobis distance (before the assignment) and the Hungarian method;
-3. unmatched tracks of initiating sensors (default: position sensors) start new obstacles;
+3. unmatched tracks of initiating sensors (default: position sensors) start new obstacles,
+   and so do those of a bearing(-range) sensor (a camera) whose position is certain enough
+   (``camera_start_max_range_sigma_m``: the largest position sigma of the track, which for
+   a camera's flat-water range is the range sigma); such a *ranged* camera track keeps its
+   obstacle alive and gives its position while no ranging sensor's track is bound to it. A
+   camera track with a poor range waits until a radar track gates with it (it then binds to
+   the radar's obstacle);
 4. the fused state is computed without knowing the cross-correlations between the sensor
    tracks (they share the target's process noise):
 
@@ -173,6 +179,18 @@ class TrackFusion:
             return sensor in self.config.initiating_sensors
         return sensor in self.position_sensors
 
+    def _ranged(self, sensor: str, track: SensorTrack) -> bool:
+        """Whether a bearing sensor's track is certain enough to stand for a ranging one
+        (``camera_start_max_range_sigma_m``: the largest sigma of its position covariance)."""
+        bound = self.config.camera_start_max_range_sigma_m
+        if bound is None or sensor in self.position_sensors:
+            return False
+        return float(np.linalg.eigvalsh(track.P[:2, :2])[-1]) <= bound * bound
+
+    def _starts(self, sensor: str, track: SensorTrack) -> bool:
+        """Whether an unbound live track may start a fused obstacle (step 3)."""
+        return self._initiating(sensor) or self._ranged(sensor, track)
+
     def update(
         self,
         stamp_ns: int,
@@ -191,7 +209,7 @@ class TrackFusion:
         kept = []
         for ob in self.obstacles:
             ob.sources = {s: i for s, i in ob.sources.items() if i in live.get(s, {})}
-            if ob.sources and (not self._ranging_required or self._ranging(ob)):
+            if ob.sources and (not self._ranging_required or self._ranging(ob, live)):
                 kept.append(ob)
                 bound.update(ob.sources.items())
         self.obstacles = kept
@@ -213,10 +231,8 @@ class TrackFusion:
                 bound.add((sensor, free[a]))
                 self._fuse(ob, stamp_ns, live)
             taken = {a for a, _ in pairs}
-            if self._initiating(sensor):
-                for a, tid in enumerate(free):
-                    if a in taken:
-                        continue
+            for a, tid in enumerate(free):
+                if a not in taken and self._starts(sensor, live[sensor][tid]):
                     oid = self._reserved.pop((sensor, tid), None)
                     ob = FusedObstacle(next(self._ids) if oid is None else oid, {sensor: tid},
                                        evidence=self._prior_llr)
@@ -310,8 +326,11 @@ class TrackFusion:
     def _ranging_required(self) -> bool:
         return bool(self.position_sensors) and not self.config.bearing_tracks_position
 
-    def _ranging(self, ob: FusedObstacle) -> list[str]:
-        return [s for s in ob.sources if s in self.position_sensors]
+    def _ranging(self, ob: FusedObstacle, live: Live) -> list[str]:
+        """The sources that give the obstacle its position: its ranging sensors' tracks, else
+        its ranged camera tracks (``camera_start_max_range_sigma_m``)."""
+        ranging = [s for s in ob.sources if s in self.position_sensors]
+        return ranging or [s for s, i in ob.sources.items() if self._ranged(s, live[s][i])]
 
     def _merge(self, stamp_ns: int, live: Live) -> None:
         """Merge obstacles with disjoint sensors that lie within ``merge_distance_m`` and move
@@ -361,8 +380,8 @@ class TrackFusion:
         all_items = [(s, live[s][i]) for s, i in ob.sources.items()]
         items = all_items
         if not self.config.bearing_tracks_position:
-            ranging = [it for it in all_items if it[0] in self.position_sensors]
-            items = ranging or all_items
+            ranging = set(self._ranging(ob, live))
+            items = [it for it in all_items if it[0] in ranging] or all_items
         xs = np.stack([t.x for _, t in items])
         Ps = np.stack([t.P for _, t in items])
         if self.config.method == "covariance_intersection" or not ob.history:

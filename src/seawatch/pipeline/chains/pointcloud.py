@@ -9,8 +9,9 @@ one mapping :meth:`seawatch.config.ProcessingConfig.lidar_for` (``marine_radar_f
 * ``marine_radar``: spokes -> background, CFAR over range and azimuth -> blobs -> chart and
   land memory -> obstacles, every spoke placed with the pose extrapolated from the latest
   fix (the sweep's derived point cloud is passed on to the sinks but not processed again);
-* ``mmwave_radar``: the radar's point list through the radar cloud chain (planar clustering;
-  there is no dedicated mmWave detector yet).
+* ``mmwave_radar``: the radar's point list through :mod:`seawatch.pointcloud.mmwave` (crop,
+  RCS floor, Doppler test against the vessel's velocity from the latest fix, planar clusters,
+  single returns when ``cluster_min_points`` is 1).
 
 Obstacles become a position scan in the world frame (``pose @ mount``); nothing is processed
 before the first navigation fix.
@@ -40,10 +41,12 @@ class PointCloudChain(SensorChain):
 
     messages = (PointCloud, RadarSweep)
 
-    def __init__(self, sensor, context: ChainContext, detector, takes_sweeps: bool):
+    def __init__(self, sensor, context: ChainContext, detector, takes_sweeps: bool,
+                 takes_velocity: bool = False):
         super().__init__(sensor, context)
         self.detector = detector
         self.takes_sweeps = takes_sweeps
+        self.takes_velocity = takes_velocity  # the detector's run() takes the vessel's velocity_enu
         self.mount = mount_transform(sensor)
         self.clouds = self.empty = 0
 
@@ -60,6 +63,8 @@ class PointCloudChain(SensorChain):
         world_from_sensor = pose.pose @ self.mount
         timer = self.context.timer
         extra = {} if cloud else {"pose_at": _sweep_motion(pose.nav, world_from_sensor)}
+        if self.takes_velocity:
+            extra["velocity_enu"] = np.asarray(pose.nav.velocity_enu, float)
         result = timer.call(f"{self.sensor}/obstacles", self.detector.run, message, world_from_sensor, **extra)
         dets = result.detections
         event = CloudEvent(message, self.sensor_config.type, dets) if cloud else None
@@ -122,8 +127,8 @@ def marine_radar_chain(sensor, context: ChainContext, params=None) -> PointCloud
 
 @register_chain("mmwave_radar", sensor_types=("mmwave_radar",))
 def mmwave_chain(sensor, context: ChainContext, params=None) -> PointCloudChain:
-    from seawatch.pointcloud import RadarObstacleDetector
+    from seawatch.pointcloud.mmwave import MmWaveObstacleDetector
 
-    detector = RadarObstacleDetector(context.config.processing.mmwave_for(sensor),
-                                     chart=_chart(context, "mmwave_radar"))
-    return PointCloudChain(sensor, context, detector, takes_sweeps=False)
+    detector = MmWaveObstacleDetector(context.config.processing.mmwave_for(sensor),
+                                      chart=_chart(context, "mmwave_radar"))
+    return PointCloudChain(sensor, context, detector, takes_sweeps=False, takes_velocity=True)

@@ -45,14 +45,14 @@ from scipy.optimize import linear_sum_assignment
 
 from seawatch.config.tracking import SensorModelConfig, TrackerConfig
 from seawatch.tracking.base import Assignment, FloatArray, GaussianBatch, Hypotheses
+from seawatch.tracking.core import TrackerCore
 from seawatch.tracking.deleter import largest_position_variance
 from seawatch.tracking.hypothesiser import GatedHypothesiser
 from seawatch.tracking.models import ConstantVelocity, kalman_update
 from seawatch.tracking.predictor import KalmanPredictor
-from seawatch.tracking.scan import Measurements, Scan, prepare_scan
-from seawatch.tracking.state import SensorTrack, TrackState, to_track_message
+from seawatch.tracking.scan import Measurements, Scan
+from seawatch.tracking.state import TrackState
 from seawatch.tracking.updater import KalmanUpdater
-from seawatch.types import Track
 
 __all__ = [
     "ClutterMap",
@@ -173,7 +173,7 @@ def _pda_update(
     return GaussianBatch(x, 0.5 * (P + np.transpose(P, (0, 2, 1))), prior.stamp_ns)
 
 
-class ExistenceTracker:
+class ExistenceTracker(TrackerCore):
     """IPDA multi-target, multi-sensor tracker (see the module docstring); ``config.kind`` is
     ``"ipda"`` when built through :func:`seawatch.tracking.make_tracker`."""
 
@@ -185,35 +185,19 @@ class ExistenceTracker:
         clutter_maps: Mapping[str, ClutterMap] | None = None,
     ) -> None:
         self.clutter_maps = dict(clutter_maps or {})
-        c = self.config = config if config is not None else TrackerConfig(kind="ipda")
+        c = config if config is not None else TrackerConfig(kind="ipda")
+        self._start(c, name, frame_id)
         self.settings = c.existence
-        self.name, self.frame_id = name, frame_id
         self.predictor = KalmanPredictor(ConstantVelocity(c.process_noise_mps2), c.max_dt_s)
         self.updater = KalmanUpdater()
         self.hypothesiser = GatedHypothesiser(self.updater)
-        self.tracks: list[TrackState] = []
-        self.last_stamp_ns: int | None = None
         self._ids = itertools.count(1)
-        self.stats: dict[str, int] = {
-            "scans": 0, "out_of_order": 0, "bad_covariance": 0, "bad_measurement": 0
-        }
-
-    @classmethod
-    def from_config(
-        cls, config: TrackerConfig, name: str = "tracker", frame_id: str = "map"
-    ) -> ExistenceTracker:
-        return cls(config, name=name, frame_id=frame_id)
 
     def update(self, scan: Scan) -> list[TrackState]:
         """Predict, associate, IPDA-update, delete, initiate; returns the confirmed tracks."""
-        if self.last_stamp_ns is not None and scan.stamp_ns < self.last_stamp_ns:
-            self.stats["out_of_order"] += 1  # time never runs backwards inside a tracker
+        if not self._in_order(scan):
             return self._confirmed()
-        self.last_stamp_ns = scan.stamp_ns
-        measurements = prepare_scan(scan, self.config.sensor(scan.sensor))
-        self.stats["scans"] += 1
-        self.stats["bad_measurement"] += measurements.bad_measurement
-        self.stats["bad_covariance"] += measurements.bad_covariance
+        measurements = self._measurements(scan)
         tracks = self.tracks
         prediction = self.predictor.predict(tracks, scan.stamp_ns)
         hypotheses = self.hypothesiser.hypothesise(tracks, prediction, measurements)
@@ -314,18 +298,3 @@ class ExistenceTracker:
             t.status = "confirmed" if t.existence >= self.settings.confirm_existence else "tentative"
             new.append(t)
         return new
-
-    def _confirmed(self) -> list[TrackState]:
-        return [t for t in self.tracks if t.status == "confirmed"]
-
-    def predicted(self, stamp_ns: int, confirmed_only: bool = True) -> list[SensorTrack]:
-        """The tracks (confirmed only, by default) predicted to ``stamp_ns``, as snapshots."""
-        tracks = [t for t in self.tracks if t.status == "confirmed" or not confirmed_only]
-        prediction = self.predictor.predict(tracks, stamp_ns)
-        return [
-            SensorTrack.from_state(t, x, P, stamp_ns)
-            for t, x, P in zip(tracks, prediction.x, prediction.P, strict=True)
-        ]
-
-    def confirmed_tracks(self) -> list[Track]:
-        return [to_track_message(t, self.name, self.frame_id) for t in self._confirmed()]

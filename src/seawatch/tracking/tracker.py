@@ -44,21 +44,21 @@ from seawatch.tracking.base import (
     Predictor,
     Updater,
 )
+from seawatch.tracking.core import TrackerCore
 from seawatch.tracking.deleter import MissOrCovarianceDeleter
 from seawatch.tracking.existence import ExistenceTracker
 from seawatch.tracking.hypothesiser import GatedHypothesiser
 from seawatch.tracking.initiator import MofNInitiator
 from seawatch.tracking.models import ConstantVelocity, measurement_model
 from seawatch.tracking.predictor import KalmanPredictor
-from seawatch.tracking.scan import Measurements, Scan, prepare_scan
-from seawatch.tracking.state import SensorTrack, TrackState, to_track_message
+from seawatch.tracking.scan import Measurements, Scan
+from seawatch.tracking.state import SensorTrack, TrackState
 from seawatch.tracking.updater import KalmanUpdater
-from seawatch.types import Track
 
 __all__ = ["Scan", "SensorTrack", "TrackState", "Tracker", "make_tracker", "measurement_model"]
 
 
-class Tracker:
+class Tracker(TrackerCore):
     """GNN multi-target tracker; one sensor (phase one) or several (single-stage), set by the
     config's sensor models. Components not given are built from ``config``."""
 
@@ -75,9 +75,8 @@ class Tracker:
         initiator: Initiator | None = None,
         deleter: Deleter | None = None,
     ) -> None:
-        c = self.config = config if config is not None else TrackerConfig()
-        self.name = name
-        self.frame_id = frame_id
+        c = config if config is not None else TrackerConfig()
+        self._start(c, name, frame_id)
         self.predictor: Predictor = (
             predictor
             if predictor is not None
@@ -102,18 +101,6 @@ class Tracker:
                 c.confirm_hits, c.confirm_window, c.initial_speed_sigma_mps, self.deleter
             )
         )
-        self.tracks: list[TrackState] = []
-        self.last_stamp_ns: int | None = None
-        self.stats: dict[str, int] = {
-            "scans": 0, "out_of_order": 0, "bad_covariance": 0, "bad_measurement": 0
-        }
-
-    @classmethod
-    def from_config(
-        cls, config: TrackerConfig, name: str = "tracker", frame_id: str = "map"
-    ) -> Tracker:
-        """Today's defaults: CV Kalman predictor and updater, gated GNN, M-of-N, deleter."""
-        return cls(config, name=name, frame_id=frame_id)
 
     # -- the loop ------------------------------------------------------------------------
     def update(self, scan: Scan) -> list[TrackState]:
@@ -121,10 +108,8 @@ class Tracker:
         deleter sees the tracks that took part in the scan, the initiator reviews its own new
         ones); returns the confirmed track states (:meth:`confirmed_tracks` builds
         :class:`Track` messages from them)."""
-        if self.last_stamp_ns is not None and scan.stamp_ns < self.last_stamp_ns:
-            self.stats["out_of_order"] += 1  # the invariant: time never runs backwards
+        if not self._in_order(scan):
             return self._confirmed()
-        self.last_stamp_ns = scan.stamp_ns
         measurements = self._measurements(scan)
         tracks = self.tracks
         prediction = self.predictor.predict(tracks, scan.stamp_ns)
@@ -140,13 +125,6 @@ class Tracker:
         return self._confirmed()
 
     # -- steps ---------------------------------------------------------------------------
-    def _measurements(self, scan: Scan) -> Measurements:
-        measurements = prepare_scan(scan, self.config.sensor(scan.sensor))
-        self.stats["scans"] += 1
-        self.stats["bad_measurement"] += measurements.bad_measurement
-        self.stats["bad_covariance"] += measurements.bad_covariance
-        return measurements
-
     def _record(
         self, posterior: GaussianBatch, assignment: Assignment, measurements: Measurements
     ) -> None:
@@ -174,24 +152,6 @@ class Tracker:
         alive = [t for t in self.tracks if t.status != "deleted"]
         doomed = self.deleter.delete_tracks(alive, now_ns)
         self.tracks = [t for t, gone in zip(alive, doomed.tolist(), strict=True) if not gone]
-
-    def _confirmed(self) -> list[TrackState]:
-        return [t for t in self.tracks if t.status == "confirmed"]
-
-    # -- outputs -------------------------------------------------------------------------
-    def predicted(self, stamp_ns: int, confirmed_only: bool = True) -> list[SensorTrack]:
-        """The tracks (confirmed only, by default) predicted to ``stamp_ns``, as
-        :class:`SensorTrack` snapshots; the tracker does not change."""
-        tracks = [t for t in self.tracks if t.status == "confirmed" or not confirmed_only]
-        prediction = self.predictor.predict(tracks, stamp_ns)
-        return [
-            SensorTrack.from_state(t, x, P, stamp_ns)
-            for t, x, P in zip(tracks, prediction.x, prediction.P, strict=True)
-        ]
-
-    def confirmed_tracks(self) -> list[Track]:
-        """The confirmed tracks as :class:`seawatch.types.Track` messages."""
-        return [to_track_message(t, self.name, self.frame_id) for t in self._confirmed()]
 
 
 def make_tracker(

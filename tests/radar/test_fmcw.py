@@ -198,3 +198,16 @@ def test_point_cloud_carries_the_point_level_fields(processor):
     assert cloud.stamp_ns == 123 and cloud.frame_id == "mmwave"
     assert set(cloud.fields) == {"doppler", "power", "object_id"}
     assert cloud.fields["doppler"].dtype == np.float32 and cloud.xyz.dtype == np.float32
+
+
+def test_a_point_list_config_without_a_chirp_stays_valid_but_the_adc_path_refuses_it():
+    """A recording made before the chirp fields existed (max_velocity_mps 5, no chirp) still
+    loads; only the signal-level path, which needs the chirp, refuses it, naming the field."""
+    old = MmWaveRadarConfig(name="mmwave", topic="/mmwave/points", frame_id="mmwave", rate_hz=10,
+                            max_velocity_mps=5.0)
+    assert "max_velocity_mps" in old.chirp_mismatch()
+    with pytest.raises(ValueError, match="signal-level path needs a chirp.*max_velocity_mps"):
+        FmcwProcessor(old)
+    assert MmWaveRadarConfig(**old.model_dump()) == old  # a dump reloads
+    with pytest.raises(pydantic.ValidationError, match="max_velocity_mps"):
+        MmWaveRadarConfig(**{**old.model_dump(), "idle_time_s": 5e-6})  # a chirp of its own: checked

@@ -187,6 +187,12 @@ class MarineRadarConfig(_Sensor):
 
 
 SPEED_OF_LIGHT_M_S = 299_792_458.0
+#: the fields of the transmitted chirp profile: a config that gives one another value than the
+#: default (the paper's AWR1843) is checked against the sensor's range and velocity figures
+#: (MmWaveRadarConfig.chirp_mismatch); a dumped and reloaded config validates the same way
+_CHIRP_FIELDS = frozenset({"carrier_frequency_hz", "bandwidth_hz", "ramp_time_s", "idle_time_s",
+                           "adc_samples_per_chirp", "sample_rate_hz", "chirps_per_frame",
+                           "tx_azimuth_antennas", "tx_elevation_antennas", "rx_antennas"})
 
 
 class MmWaveRadarConfig(_Sensor):
@@ -277,16 +283,13 @@ class MmWaveRadarConfig(_Sensor):
     def chirp_velocity_resolution_mps(self, chirps: int) -> float:
         return 2.0 * self.chirp_max_velocity_mps / chirps
 
-    @model_validator(mode="after")
-    def _chirp_consistent(self):
+    def chirp_mismatch(self) -> str | None:
+        """Why the chirp fields do not produce the sensor's range and velocity figures (None:
+        they do). Checked at validation only where a chirp field is not the default (a point-list
+        sensor's config needs no chirp); the signal-level path checks it always."""
         def off(value: float, expected: float) -> bool:
             return abs(value - expected) > 0.02 * expected
 
-        if self.adc_samples_per_chirp / self.sample_rate_hz > self.ramp_time_s * (1 + 1e-9):
-            raise ValueError(
-                f"adc_samples_per_chirp: {self.adc_samples_per_chirp} samples at sample_rate_hz "
-                f"{self.sample_rate_hz:g} last longer than ramp_time_s {self.ramp_time_s:g}"
-            )
         checks = (
             ("range_resolution_m", self.range_resolution_m,
              self.chirp_range_resolution_m(self.adc_samples_per_chirp), "bandwidth_hz, sample_rate_hz"),
@@ -297,15 +300,27 @@ class MmWaveRadarConfig(_Sensor):
         )
         for name, value, expected, source in checks:
             if off(value, expected):
-                raise ValueError(f"{name} {value:g} disagrees with the chirp ({source}): {expected:.4g}")
+                return f"{name} {value:g} disagrees with the chirp ({source}): {expected:.4g}"
         if self.max_range_m > 1.01 * self.chirp_max_range_m:
-            raise ValueError(
-                f"max_range_m {self.max_range_m:g} exceeds the chirp's {self.chirp_max_range_m:.4g} m "
-                "(sample_rate_hz * c * ramp_time_s / (2 bandwidth_hz))"
-            )
+            return (f"max_range_m {self.max_range_m:g} exceeds the chirp's {self.chirp_max_range_m:.4g} m "
+                    "(sample_rate_hz * c * ramp_time_s / (2 bandwidth_hz))")
         frame_s = self.chirps_per_frame * self.tx_antennas * self.chirp_period_s
         if frame_s > 1.0 / self.rate_hz:
-            raise ValueError(f"chirps_per_frame: the chirps last {frame_s:.3g} s, longer than 1/rate_hz")
+            return f"chirps_per_frame: the chirps last {frame_s:.3g} s, longer than 1/rate_hz"
+        return None
+
+    @model_validator(mode="after")
+    def _chirp_consistent(self):
+        if self.adc_samples_per_chirp / self.sample_rate_hz > self.ramp_time_s * (1 + 1e-9):
+            raise ValueError(
+                f"adc_samples_per_chirp: {self.adc_samples_per_chirp} samples at sample_rate_hz "
+                f"{self.sample_rate_hz:g} last longer than ramp_time_s {self.ramp_time_s:g}"
+            )
+        fields = type(self).model_fields
+        if any(getattr(self, f) != fields[f].default for f in _CHIRP_FIELDS):
+            problem = self.chirp_mismatch()
+            if problem is not None:
+                raise ValueError(problem)
         if self.adc_path_samples_per_chirp > self.adc_samples_per_chirp:
             raise ValueError("adc_path_samples_per_chirp must not exceed adc_samples_per_chirp")
         if self.adc_path_chirps_per_frame > self.chirps_per_frame:

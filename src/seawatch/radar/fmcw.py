@@ -171,6 +171,10 @@ class FmcwProcessor:
     def __init__(self, config: MmWaveRadarConfig, *, full_profile: bool = False) -> None:
         if not isinstance(config, MmWaveRadarConfig):
             raise ValueError(f"FmcwProcessor.config: expected a MmWaveRadarConfig, got {type(config).__name__}")
+        problem = config.chirp_mismatch()
+        if problem is not None:  # a point-list sensor's config may leave its chirp unset
+            raise ValueError(f"sensor {config.name!r}: the signal-level path needs a chirp that gives the "
+                             f"sensor's figures: {problem} (set its chirp fields, docs/mmwave.md)")
         self.config = config
         self.profile = ChirpProfile.from_config(config, full=full_profile)
         prof = self.profile

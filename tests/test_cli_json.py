@@ -161,6 +161,7 @@ CASES: dict[str, tuple[Callable[[Inputs], list[str]], tuple[str, ...]]] = {
     "mission": (lambda i: ["gate", "--seed", "0", "--out", str(i.tmp / "mission.json")], ("",)),
     "eval tracking": (_autoferry, ("",)),
     "eval pointcloud": (lambda i: ["--bag", str(i.bag), "--sensor", "lidar"], ("",)),
+    "eval radar-ais": (lambda i: [str(i.bag)], ("",)),
     "eval horizon": (lambda i: ["--simulate", "open-sea", "--frames", "2"], ("",)),
     "eval detection": (lambda i: ["--simulate", "gate", "--frames", "1"], ("",)),
     "eval detection-tables": (_detection_tables, ("",)),

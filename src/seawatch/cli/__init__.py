@@ -5,6 +5,7 @@ One module per command group; all output goes through :mod:`seawatch.cli._format
 * ``run``, ``inspect``, ``convert``, ``demo``, ``bench``: :mod:`seawatch.cli.run`;
 * ``simulate``: :mod:`seawatch.cli.sim`;
 * ``eval tracking|pointcloud|horizon|detection|detection-tables``: :mod:`seawatch.cli.eval`;
+  ``eval radar-ais``: :mod:`seawatch.cli.radar_ais`;
 * ``calibrate intrinsics|homography|camera-lidar``: :mod:`seawatch.cli.calibrate`;
 * ``mission``: :mod:`seawatch.cli.mission`;
 * ``batch``, ``sweep``: :mod:`seawatch.cli.batch` (many runs on Dask distributed);
@@ -23,7 +24,7 @@ from __future__ import annotations
 import typer
 
 import seawatch
-from seawatch.cli import batch, calibrate, config, live, mission, run, sim, train
+from seawatch.cli import batch, calibrate, config, live, mission, radar_ais, run, sim, train
 from seawatch.cli import eval as eval_group
 from seawatch.cli._format import JSON_OPTION, JsonAwareGroup, print_json, say
 
@@ -62,6 +63,7 @@ app.command("sweep")(batch.sweep)
 app.command("bench")(run.bench)
 app.command("simulate")(sim.simulate)
 app.add_typer(config.config_app, name="config")
+eval_group.eval_app.command("radar-ais")(radar_ais.eval_radar_ais)
 app.add_typer(eval_group.eval_app, name="eval")
 app.add_typer(calibrate.calibrate_app, name="calibrate")
 app.add_typer(train.train_app, name="train")

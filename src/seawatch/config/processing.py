@@ -36,6 +36,7 @@ __all__ = [
     "MmWaveProcessingConfig",
     "MmWaveChainConfig",
     "CameraChainConfig",
+    "AisProcessingConfig",
     "ProcessingConfig",
 ]
 
@@ -380,6 +381,14 @@ class CameraChainConfig(_Model):
     quality: QualityConfig = QualityConfig()
 
 
+class AisProcessingConfig(_Model):
+    """``processing.ais``: the AIS target table of a run (:mod:`seawatch.pipeline.ais`)."""
+
+    max_age_s: _Positive = Field(
+        360.0, description="a target whose latest position report is older than this is aged out (s; "
+        "a moored class A ship reports every 3 min, a class B every 3 min when slow)")
+
+
 class ProcessingConfig(_Model):
     """The ``processing:`` section of a platform config: per sensor kind, the chain settings.
 
@@ -391,6 +400,7 @@ class ProcessingConfig(_Model):
     marine_radar: MarineRadarChainConfig = MarineRadarChainConfig()
     mmwave_radar: MmWaveChainConfig = MmWaveChainConfig()
     camera: CameraChainConfig = CameraChainConfig()
+    ais: AisProcessingConfig = AisProcessingConfig()
     chains: dict[str, dict[str, Any]] = Field(
         default_factory=dict, description="chain name -> parameters of a chain added in pipeline.chains")
 

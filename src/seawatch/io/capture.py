@@ -8,8 +8,10 @@ A ``.pcap`` / ``.pcapng`` (optionally ``.gz``) of a boat's network is read like 
   :class:`~seawatch.types.NavState` of the config's GNSS sensor (position from RMC/GGA/GLL,
   speed and course from RMC/VTG, a true heading from HDT/THS, else the radar's own heading
   when its spokes carry a true one);
-* AIS sentences are decoded and counted (``stats["ais_reports"]``); AIS targets as a sensor are
-  not wired into the run yet.
+* AIS sentences are decoded (multi-part joined, bad payloads counted in
+  ``stats["navico"]`` / ``stats["ais_reports"]``) and each report becomes an
+  :class:`AisReportMessage` of the config's ``ais`` sensor, which the run's AIS target table
+  takes (:mod:`seawatch.pipeline.ais`); without an ``ais`` sensor they are only counted.
 
 :class:`CaptureReader` offers what the run needs of a :class:`~seawatch.io.bag.BagReader`
 (iteration, ``stats``, ``warnings``, ``topics``, ``read_embedded``); :func:`open_reader` picks
@@ -21,20 +23,32 @@ from __future__ import annotations
 
 from collections import Counter
 from collections.abc import Iterator
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
 from seawatch.config import SeawatchConfig, load_config
 from seawatch.io.bag.navsources import yaw_from_bearing
 
-__all__ = ["CAPTURE_SUFFIXES", "CaptureReader", "is_capture", "open_reader"]
+__all__ = ["AisReportMessage", "CAPTURE_SUFFIXES", "CaptureReader", "is_capture", "open_reader"]
 
 CAPTURE_SUFFIXES = (".pcap", ".pcapng", ".pcap.gz", ".pcapng.gz", ".cap")
 RADAR_TOPIC = "navico/spokes"
 NMEA_TOPIC = "nmea"
+AIS_TOPIC = "ais"
+
+
+@dataclass(frozen=True)
+class AisReportMessage:
+    """An AIS report the capture's NMEA decoder already decoded, as a message of the ``ais`` sensor."""
+
+    stamp_ns: int
+    sensor: str
+    frame_id: str
+    report: Any  # seawatch.io.nmea0183.AisReport
+    kind: ClassVar[str] = "ais_report"
 
 
 def is_capture(path) -> bool:
@@ -68,6 +82,8 @@ class CaptureReader:
         self.radar = radars[0]
         gnss = self.config.sensors_of_type("gnss")
         self.gnss = gnss[0] if gnss else None
+        ais = self.config.sensors_of_type("ais")
+        self.ais = ais[0] if ais else None
         self.scenario = None
         self.camera_info: dict[str, Any] = {}
         self.static_transforms: dict[str, Any] = {}
@@ -89,7 +105,7 @@ class CaptureReader:
         self._reset()
         capture = read_navico_capture(self.path, sensor=self.radar.name, frame_id=self.radar.frame_id)
         nav = NmeaNav()
-        done = 0
+        done = done_ais = 0
         for navico in capture.sweeps():
             records = capture.nmea.own_ship
             heading = _true_heading(navico)
@@ -103,6 +119,13 @@ class CaptureReader:
                 self.stats["yielded"][NMEA_TOPIC] += 1
                 yield state
             done = len(records)
+            reports = capture.nmea.ais
+            if self.ais is not None:
+                for report in reports[done_ais:]:
+                    self.stats["counts"][AIS_TOPIC] += 1
+                    self.stats["yielded"][AIS_TOPIC] += 1
+                    yield AisReportMessage(report.stamp_ns, self.ais.name, self.ais.frame_id, report)
+            done_ais = len(reports)
             self.topics.setdefault(RADAR_TOPIC, "navico spokes (pcap)")
             self.stats["counts"][RADAR_TOPIC] += 1
             self.stats["yielded"][RADAR_TOPIC] += 1

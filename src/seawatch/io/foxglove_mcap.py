@@ -351,6 +351,11 @@ class PerceptionMcap:
         self._latest_stamp = stamp if self._latest_stamp is None else max(self._latest_stamp, stamp)
         return stamp
 
+    def publish(self, topic: str, schema: str, stamp_ns: int, message: dict, payload: bytes | None = None) -> None:
+        """A message of one of the schemas above on any topic (outputs without a method here:
+        the radar PPI, the AIS targets); ``payload``: raw bytes for its base64 ``data`` field."""
+        self._write(topic, schema, self._stamped(f"{topic}.stamp_ns", stamp_ns), message, payload)
+
     def _flush_static(self, stamp_ns: int) -> None:
         pending, self._pending_static = self._pending_static, []
         for message in pending:

@@ -15,7 +15,11 @@ docs/outputs.md; the JSON Schema: ``seawatch/schemas/obstacle_report.schema.json
         "course_over_ground_true_rad", "speed_over_ground_mps", "range_m", "bearing_true_rad",
         "cpa_m", "tcpa_s", "source_tracks": {sensor: track id}, "nmea_target": 0-99 | null}],
      "tentative": [the same, "status": "tentative"],
-     "lost": [{"id", "nmea_target"}], "stale": bool, "input_age_s": {sensor: s | null}}
+     "lost": [{"id", "nmea_target"}], "stale": bool, "input_age_s": {sensor: s | null},
+     "ais": [{"mmsi", "name", "ship_type", "latitude_deg", "longitude_deg", "position", ...}]}
+
+``ais`` (optional, only when the run has an AIS receiver): the AIS targets heard, as they
+reported themselves (not tracked, not fused; :mod:`seawatch.pipeline.ais`).
 
 One angle convention per suffix: ``*_true_rad`` clockwise from true north in ``[0, 2 pi)``,
 ``*_enu_rad`` counter-clockwise from east (ENU yaw). Positions in the report's ``frame_id``
@@ -112,6 +116,7 @@ def obstacle_report(
     input_age_s: Mapping[str, float | None] | None = None,
     stale: bool = False,
     tentative: Sequence[Obstacle] = (),
+    ais: Sequence[Mapping] | None = None,
 ) -> dict:
     """The report dict (schema above); ``plane`` converts ENU positions to lat/lon.
 
@@ -125,7 +130,9 @@ def obstacle_report(
     is at most this (a newly confirmed track's velocity is still its prior: 5 m/s, "19-28 kn"
     for a buoy); ``input_age_s``: seconds since each sensor's newest message (``None``: none
     yet), ``stale``: every ranging sensor has been silent for too long (an empty report then
-    does not mean "clear").
+    does not mean "clear"); ``ais``: the AIS targets heard (the entries of
+    :meth:`seawatch.pipeline.ais.AisTable.entries`), written as the report's ``ais`` list when
+    given (a run without an AIS receiver has no ``ais`` key).
 
     Vectorised over the obstacles (one PROJ call for all positions, NumPy for CPA, bearings
     and speeds) with the same floating-point operations as the per-obstacle formulas, so the
@@ -143,7 +150,7 @@ def obstacle_report(
     if ownship is not None:
         ownship["heading_true_rad"] = (None if ownship_heading_rad is None
                                        else float(yaw_enu_to_bearing(float(ownship_heading_rad))))
-    return {
+    report = {
         "schema": REPORT_SCHEMA,
         "version": REPORT_VERSION,
         "stamp_ns": int(stamp_ns),
@@ -155,6 +162,9 @@ def obstacle_report(
         "stale": bool(stale),
         "input_age_s": {k: (None if v is None else round(float(v), 3)) for k, v in (input_age_s or {}).items()},
     }
+    if ais is not None:
+        report["ais"] = [dict(entry) for entry in ais]
+    return report
 
 
 def _entries(obstacles: list[Obstacle], statuses: list[str], plane: LocalTangentPlane | None, own: np.ndarray,

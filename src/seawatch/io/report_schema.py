@@ -12,7 +12,9 @@ ENU frame). Unknown values are ``null``, never 0.
 Version 2 (from 1): ``orientation_rad`` -> ``yaw_enu_rad``, ``bearing_rad`` ->
 ``bearing_true_rad``, ``course_over_ground_rad`` -> ``course_over_ground_true_rad`` (obstacles
 and own ship); sizes, yaw, hull and area ``null`` where unknown (were 0 and ``[]``); the
-``tentative`` list and each obstacle's ``status``.
+``tentative`` list and each obstacle's ``status``. Still version 2, additive: the optional
+``ais`` list (the AIS targets heard, :class:`AisEntry`); a reader of version 2 that does not know
+it ignores it, and a report without an AIS receiver has none.
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from seawatch.geometry.angles import TWO_PI
 
-__all__ = ["OBSTACLE_REPORT_SCHEMA", "LostTarget", "ObstacleReport", "Ownship", "ReportedObstacle"]
+__all__ = ["OBSTACLE_REPORT_SCHEMA", "AisEntry", "LostTarget", "ObstacleReport", "Ownship", "ReportedObstacle"]
 
 _TRUE = "clockwise from true north, [0, 2 pi)"
 #: a measured extent or area: > 0 (an unknown one is null, never 0)
@@ -97,6 +99,36 @@ class LostTarget(_Record):
     nmea_target: int = Field(ge=0, le=99)
 
 
+class AisEntry(_Record):
+    """One AIS target as it reported itself (the latest value of every field of its MMSI;
+    :mod:`seawatch.pipeline.ais`). Its position is the AIS reference point (the ship's GNSS
+    antenna), ``to_*_m`` from there to each side of the hull. Not tracked, not fused."""
+
+    mmsi: int = Field(ge=0, description="Maritime Mobile Service Identity")
+    name: str | None = Field(None, description="the ship's name (static data); null until heard")
+    callsign: str | None = None
+    ship_type: int | None = Field(None, description="ITU-R M.1371 ship type code; null: not available")
+    latitude_deg: float = Field(ge=-90, le=90, description="WGS 84 of the latest position report")
+    longitude_deg: float = Field(ge=-180, le=180, description="WGS 84 of the latest position report")
+    position: list[float] | None = Field(
+        None, description="[x, y, z] of that position in the report's frame (ENU, m); null before the frame is set")
+    course_over_ground_true_rad: float | None = Field(None, ge=0, lt=TWO_PI, description=f"{_TRUE}; null: not available")
+    speed_over_ground_mps: float | None = Field(None, ge=0, description="m/s; null: not available")
+    heading_true_rad: float | None = Field(None, ge=0, lt=TWO_PI, description=f"{_TRUE}; null: not available")
+    nav_status: int | None = Field(None, description="AIS navigational status (0 under way ... 14); null: 15")
+    length_m: _Measured | None = Field(None, description="to_bow_m + to_stern_m; null when either is unknown")
+    width_m: _Measured | None = Field(None, description="to_port_m + to_starboard_m; null when either is unknown")
+    to_bow_m: _Measured | None = None
+    to_stern_m: _Measured | None = None
+    to_port_m: _Measured | None = None
+    to_starboard_m: _Measured | None = None
+    age_s: float = Field(ge=0, description="seconds since its latest position report (processing.ais.max_age_s "
+                         "ages it out)")
+    range_m: float | None = Field(None, ge=0, description="from the own ship (m); null before the first fix")
+    bearing_true_rad: float | None = Field(None, ge=0, lt=TWO_PI, description=f"from the own ship, {_TRUE}")
+    n_reports: int = Field(ge=1, description="AIS messages of this MMSI merged")
+
+
 class ObstacleReport(_Record):
     """One line of ``obstacles.jsonl``: every obstacle at one fusion tick."""
 
@@ -113,6 +145,8 @@ class ObstacleReport(_Record):
                         "empty obstacle list does not mean clear")
     input_age_s: dict[str, float | None] = Field(
         default_factory=dict, description="seconds since each sensor's newest message (null: none yet)")
+    ais: list[AisEntry] | None = Field(
+        None, description="AIS targets heard, by MMSI (absent without an AIS receiver); not obstacles")
 
 
 def _schema() -> dict:

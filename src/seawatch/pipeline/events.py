@@ -27,7 +27,7 @@ if TYPE_CHECKING:
     from seawatch.pipeline.summary import RunSummary
     from seawatch.types import CameraFrame, Detection, NavState, PointCloud
 
-__all__ = ["CameraEvent", "CloudEvent", "NavEvent", "RunContext", "Sink", "TickEvent", "TruthEvent"]
+__all__ = ["CameraEvent", "CloudEvent", "NavEvent", "RunContext", "Sink", "SweepEvent", "TickEvent", "TruthEvent"]
 
 
 @dataclass
@@ -75,6 +75,16 @@ class CloudEvent:
     cloud: PointCloud
     sensor_type: str
     detections: list[Detection] | None = None
+
+
+@dataclass(frozen=True)
+class SweepEvent:
+    """A marine radar revolution the chain processed: its detections (in the radar frame) and
+    ``world_from_sensor``, the radar's pose in ``map`` when the sweep was placed."""
+
+    sweep: Any  # seawatch.types.RadarSweep
+    detections: list[Detection]
+    world_from_sensor: RigidTransform
 
 
 @dataclass(frozen=True)
@@ -128,6 +138,8 @@ class Sink:
             self.on_nav(event)
         elif isinstance(event, TruthEvent):
             self.on_truth(event)
+        elif isinstance(event, SweepEvent):
+            self.on_sweep(event)
         else:
             raise TypeError(f"{self.name}: unknown event {type(event).__name__}")
 
@@ -142,6 +154,8 @@ class Sink:
     def on_cloud(self, event: CloudEvent) -> None: ...
 
     def on_truth(self, event: TruthEvent) -> None: ...
+
+    def on_sweep(self, event: SweepEvent) -> None: ...
 
     def on_tick(self, event: TickEvent) -> None: ...
 

@@ -17,7 +17,9 @@ A run is::
   phase two at every fusion tick (asv_perception III.C);
 * **sinks** (:mod:`seawatch.pipeline.sinks`): ``obstacles.jsonl``, ``nmea.txt``,
   ``perception.mcap``, ``report.html``, ``summary.json`` and, when the recording carries the
-  simulator's ground truth, the online evaluation (:mod:`seawatch.eval.online`).
+  simulator's ground truth, the online evaluation (:mod:`seawatch.eval.online`); the radar PPI
+  (:mod:`seawatch.pipeline.sinks.ppi`). AIS sentences go to the AIS target table
+  (:mod:`seawatch.pipeline.ais`), whose targets each report lists (not tracked, not fused).
 
 Robustness: undecodable or truncated input is counted by the reader; late and duplicate
 messages by the guard; a sensor silent for more than five periods plus a second, or a camera
@@ -40,6 +42,7 @@ import numpy as np
 from seawatch.config import SeawatchConfig, with_overrides
 from seawatch.eval.online import SCORING_RANGE_M
 from seawatch.geometry.geodesy import LocalTangentPlane
+from seawatch.io.capture import AisReportMessage
 from seawatch.pipeline._guards import (
     Terminated,
     catch_sigterm,
@@ -59,7 +62,7 @@ from seawatch.pipeline.chains import (
 from seawatch.pipeline.events import NavEvent, RunContext, Sink, TickEvent, TruthEvent
 from seawatch.pipeline.execution import execution_mode
 from seawatch.pipeline.summary import RunSummary
-from seawatch.types import NavState
+from seawatch.types import AisSentence, NavState
 
 __all__ = ["RunError", "RunOptions", "RunResult", "StageTimer", "process_bag", "SCORING_RANGE_M"]
 
@@ -182,6 +185,9 @@ class Run:
         self.last_input_ns: dict[str, int] = {}  # newest message per sensor, as the run saw it
         self.detections = dict.fromkeys(self.chains, 0)
         self.interrupted: str | None = None  # SIGINT / SIGTERM
+        from seawatch.pipeline.ais import AisTable
+
+        self.ais = AisTable(config.processing.ais.max_age_s) if config.sensors_of_type("ais") else None
         self.failure: BaseException | None = None
         self.summary: RunSummary | None = None
         self.source: Any = None
@@ -233,6 +239,13 @@ class Run:
         self.planning = planning_sink(self.config.planning, self.options.planning, mcap, self.report_sink)
         if self.planning is not None:  # before the report: it draws the latest plan
             sinks.append(self.planning)
+        from seawatch.pipeline.ais import AisStatsSink
+        from seawatch.pipeline.sinks.ppi import PpiSink
+
+        if self.config.sensors_of_type("marine_radar") and (mcap is not None or self.options.report_html):  # before the report: its record gets the last PPI
+            sinks.append(PpiSink(self.trackers, self.ais, mcap, self.report_sink))
+        if self.ais is not None:
+            sinks.append(AisStatsSink(self.ais))
         sinks.append(self.report_sink)
         if self.collected is not None:
             sinks.append(ReportCollector(self.collected))
@@ -387,6 +400,10 @@ class Run:
             if isinstance(message, NavState):
                 self._nav(message)
                 return
+            if isinstance(message, AisSentence | AisReportMessage):
+                if self.ais is not None:
+                    self.ais.take(message)
+                return
             sensor = message.sensor
             chain = self.chains.get(sensor)
             if chain is not None and isinstance(message, chain.messages):
@@ -481,7 +498,9 @@ class Run:
                                                  ownship_velocity=nav.velocity_enu, target_numbers=numbers, lost=lost,
                                                  ownship_heading_rad=nav.yaw,
                                                  max_speed_sigma_mps=self.config.tracking.report_max_speed_sigma_mps,
-                                                 input_age_s=ages, stale=stale, tentative=tentative)
+                                                 input_age_s=ages, stale=stale, tentative=tentative,
+                                                 ais=None if self.ais is None else self.ais.entries(
+                                                     stamp, self.plane, self.pose.pose.translation))
                         self.reports += 1
             except Exception as exc:  # noqa: BLE001
                 self._error("report", exc, stamp)

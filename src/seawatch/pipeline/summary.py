@@ -20,7 +20,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-__all__ = ["CameraStats", "CpuSeconds", "DegradedSensor", "PlanningStats", "RunOptionsRecord", "RunSummary",
+__all__ = ["AisStats", "CameraStats", "CpuSeconds", "DegradedSensor", "PlanningStats", "RunOptionsRecord", "RunSummary",
            "StageError", "SCHEMA_DIR", "write_schemas"]
 
 SCHEMA_DIR = Path(__file__).resolve().parent.parent / "schemas"
@@ -94,6 +94,23 @@ class PlanningStats(_Record):
     map_entries: int | None = Field(None, description="obstacles on the perception map at the last report")
 
 
+class AisStats(_Record):
+    """The run's AIS target table (:mod:`seawatch.pipeline.ais`)."""
+
+    sentences: int = Field(0, description="AIS sentences received (each fragment counts)")
+    messages: int = Field(0, description="AIS messages decoded (position or static data)")
+    targets: int = Field(0, description="distinct MMSIs heard (the receiver's own !AIVDO not counted)")
+    own_vessel_reports: int = Field(0, description="!AIVDO reports of the receiver's own ship")
+    bad_payloads: int = Field(0, description="malformed AIS payloads (outside the 6-bit alphabet, too short, "
+                              "bad fragment fields), dropped")
+    bad_checksums: int = Field(0, description="sentences with a wrong or missing checksum, dropped")
+    incomplete_fragments: int = Field(0, description="fragments of multi-part messages that never completed")
+    unparsable: int = Field(0, description="lines that are not NMEA")
+    unsupported_types: dict[str, int] = Field(default_factory=dict, description="AIS message type -> "
+                                              "messages without a position or static data")
+    aged_out: int = Field(0, description="targets removed after processing.ais.max_age_s without a position")
+
+
 class RunSummary(_Record):
     """Everything ``summary.json`` holds about one run."""
 
@@ -140,6 +157,7 @@ class RunSummary(_Record):
         default_factory=list, description="what a foreign recording set (camera intrinsics from CameraInfo, "
         "mounts from /tf_static, the own-ship topic) and what stays the preset's")
     planning: PlanningStats | None = Field(None, description="the planner in the loop (null: no planning.goal)")
+    ais: AisStats | None = Field(None, description="AIS targets of the run (null: the config has no ais sensor)")
     warnings: list[str] = Field(default_factory=list)
     not_yet: list[str] = Field(default_factory=list)
     outputs: list[str] = Field(default_factory=list)

@@ -16,6 +16,8 @@ Sections, top to bottom:
    ground-truth tracks dashed, fused tracks, in the run's ENU frame) and the per-stage timing
    (a table whose rows carry their bars, drawn with inline CSS: seconds, share of the wall
    time, real-time factor of each stage alone);
+   AIS targets (yellow diamonds with the name or MMSI, :attr:`RunRecord.ais`);
+   then the last radar PPI picture of each radar (:attr:`RunRecord.ppi`);
 4. sample frames (:func:`seawatch.reporting.overlay.draw_sample`): estimated and true horizon,
    detector and truth boxes, lidar points coloured by range;
 5. evaluation: every table of ``record.evaluation`` (rows of dicts) rendered as it is;
@@ -282,6 +284,14 @@ def _map_png(record: RunRecord, plt) -> bytes | None:
         ax.plot(own[-1, 0], own[-1, 1], marker=(3, 0, heading_deg - 90.0), color="#c0392b", markersize=10,
                 zorder=5)
     _draw_plan(ax, plt, plan, path, goal)
+    for i, (mmsi, target) in enumerate(sorted(record.ais.items())):  # AIS: a distinct marker, name or MMSI
+        xy = _xy(target["track"])
+        if len(xy):
+            ax.plot(xy[:, 0], xy[:, 1], ":", color="#b8860b", linewidth=1.2, zorder=4)
+            ax.plot(xy[-1, 0], xy[-1, 1], "D", color="#f1c40f", markeredgecolor="#7d6608", markersize=7, zorder=6,
+                    label=None if i else "AIS targets")
+            ax.annotate(target.get("label") or mmsi, xy[-1], xytext=(5, -10), textcoords="offset points",
+                        fontsize=8, color="#7d6608", zorder=6)
     box_ratio = (ax.get_position().height * fig.get_figheight()) / (ax.get_position().width * fig.get_figwidth())
     if half[1] / half[0] < box_ratio:  # widen the shorter side of the data to the axes' shape
         half[1] = half[0] * box_ratio
@@ -442,6 +452,19 @@ def _map(record: RunRecord, plt) -> str:
                if record.plan else "") + ".</p></section>")
 
 
+def _ppi(record: RunRecord) -> str:
+    """The last radar PPI picture of each radar (:mod:`seawatch.pipeline.sinks.ppi`)."""
+    if not record.ppi:
+        return ""
+    start = _start_ns(record)
+    figures = [f'<figure><img alt="PPI of {_e(name)}" src="{_png_uri(png)}"><figcaption>{_e(name)}, the '
+               f'revolution at {(stamp - start) * 1e-9:.1f} s</figcaption></figure>'
+               for name, (stamp, png) in sorted(record.ppi.items())]
+    return ('<section id="ppi"><h2>Radar PPI</h2><div class="frames">' + "".join(figures) + "</div>"
+            '<p class="legend">north-up, centred on the antenna; cyan squares: detections, green diamonds: '
+            "confirmed radar tracks, yellow triangles: AIS targets along their heading.</p></section>")
+
+
 def _timing(record: RunRecord) -> str:
     """Per-stage seconds as a table whose rows carry their bar (inline CSS, widths relative to
     the slowest stage): the bar chart and the table in one, aligned, and no picture to render."""
@@ -549,7 +572,7 @@ def render_report(record: RunRecord) -> str:
             raise ValueError(f"RunRecord.samples[{i}]: expected a SampleFrame, got {type(s).__name__}")
     plt = _pyplot()
     overview = f'<div class="row">{_map(record, plt)}{_timing(record)}</div>'
-    body = "".join([_header(record), "<main>", _warnings(record), overview, _frames(record),
+    body = "".join([_header(record), "<main>", _warnings(record), overview, _ppi(record), _frames(record),
                     _evaluation(record), _summary(record), "</main>"])
     return ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
             "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">"

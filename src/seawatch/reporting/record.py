@@ -64,3 +64,7 @@ class RunRecord:
     #: the latest plan (planning.goal): ``path`` ([[e, n], ...]), ``goal`` ([e, n]), ``status``,
     #: ``entries`` (``(e, n, safety radius, label)`` of the perception map); None without planning
     plan: dict[str, Any] | None = None
+    #: AIS targets heard: MMSI -> ``{"label": name or MMSI, "track": [(stamp_ns, east_m, north_m)]}``
+    ais: dict[str, dict[str, Any]] = field(default_factory=dict)
+    #: the last radar PPI picture of each radar: sensor -> ``(stamp_ns, PNG bytes)``
+    ppi: dict[str, tuple[int, bytes]] = field(default_factory=dict)

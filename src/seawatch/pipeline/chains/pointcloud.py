@@ -30,7 +30,7 @@ from seawatch.pipeline.chains import (
     mount_transform,
     register_chain,
 )
-from seawatch.pipeline.events import CloudEvent
+from seawatch.pipeline.events import CloudEvent, SweepEvent
 from seawatch.types import PointCloud, RadarSweep
 
 __all__ = ["PointCloudChain"]
@@ -67,7 +67,8 @@ class PointCloudChain(SensorChain):
             extra["velocity_enu"] = np.asarray(pose.nav.velocity_enu, float)
         result = timer.call(f"{self.sensor}/obstacles", self.detector.run, message, world_from_sensor, **extra)
         dets = result.detections
-        event = CloudEvent(message, self.sensor_config.type, dets) if cloud else None
+        event = CloudEvent(message, self.sensor_config.type, dets) if cloud else SweepEvent(message, dets,
+                                                                                              world_from_sensor)
         return [ChainOutput(scan=self._scan(message.stamp_ns, dets, world_from_sensor), event=event)]
 
     def degraded(self) -> str | None:

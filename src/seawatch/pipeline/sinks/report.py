@@ -4,7 +4,8 @@ The sink collects, as the run goes: ``RunOptions.samples`` camera frames spread 
 (the first processed frame at or after i/n of its duration; with an unknown duration every
 k-th frame, thinned as it fills) with the horizon, the boxes, the truth boxes and the nearest
 lidar scan (within 60 ms) projected through the two mounts; fused-track, truth and own-ship
-histories every ``history_period_s``. :meth:`ReportHtmlSink.close` writes the page with the
+histories every ``history_period_s``, and those of the AIS targets of the reports (the map draws
+them apart). :meth:`ReportHtmlSink.close` writes the page with the
 stage times, the evaluation tables and the summary (:func:`seawatch.reporting.html.write_report`).
 """
 
@@ -91,6 +92,11 @@ class ReportHtmlSink(Sink):
             for ob in event.fused:
                 self.record.tracks.setdefault(str(ob.obstacle_id), []).append(
                     (event.stamp_ns, float(ob.x[0]), float(ob.x[1])))
+            for target in (event.report or {}).get("ais") or []:  # AIS targets: the map's distinct markers
+                if target["position"] is not None:
+                    entry = self.record.ais.setdefault(str(target["mmsi"]), {"track": []})
+                    entry["label"] = target["name"] or str(target["mmsi"])
+                    entry["track"].append((event.stamp_ns, *map(float, target["position"][:2])))
 
     def on_truth(self, event: TruthEvent) -> None:
         message = event.message

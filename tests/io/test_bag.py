@@ -143,10 +143,25 @@ def test_truncated_files_read_up_to_the_cut(tmp_path):
     assert recovered[-1] == len(full)  # the cut is in the summary: every message is there
     # a cut half-way through the data keeps about half of the messages
     assert 0.3 * len(full) < recovered[cut_at.index(len(data) // 2)] < 0.7 * len(full)
-    # the embedded scenario comes first, so even an early cut keeps it
+    # the embedded scenario comes first, so even an early cut (just past its metadata record,
+    # before most of the data) keeps it
+    end = _end_of_first_metadata_record(data)
+    assert end < len(data) // 5
     cut = tmp_path / "early.mcap"
-    cut.write_bytes(data[:4000])
+    cut.write_bytes(data[:end + 100])
     assert scenario_from_bag(cut) == fakes.tiny_scenario()
+
+
+def _end_of_first_metadata_record(data: bytes) -> int:
+    """Byte offset just past the first MCAP Metadata record (opcode 0x0C): records are an opcode
+    byte, a little-endian uint64 length and the content, after the 8-byte magic."""
+    pos = 8
+    while pos + 9 <= len(data):
+        opcode, length = data[pos], int.from_bytes(data[pos + 1:pos + 9], "little")
+        pos += 9 + length
+        if opcode == 0x0C:
+            return pos
+    raise AssertionError("no metadata record")
 
 
 def test_partial_last_chunk_is_decoded_up_to_the_cut(tmp_path, write_ros2_mcap):

@@ -68,6 +68,13 @@ class _SensorModelFields(StrictModel):
         description="position detections of one scan closer than this are merged (extended "
         "targets such as a 31 m vessel); 0 disables",
     )
+    added_position_sigma_m: NonNegativeFloat = Field(
+        0.0,
+        description="added in quadrature to every position detection's covariance (m): the error "
+        "a detector's own covariance leaves out -- a lidar cluster's centroid standard error "
+        "(about 0.1 m) ignores that the visible part of a hull shifts as the view changes and "
+        "the own-ship pose error (0.3-1 m on the simulated harbor); 0: none",
+    )
     extent_radius_m: NonNegativeFloat = Field(
         0.0,
         description="an unassigned position detection closer than this to a confirmed track "
@@ -264,6 +271,26 @@ class FusionConfig(StrictModel):
     )
     merge_speed_mps: PositiveFloat = Field(
         2.0, description="largest velocity difference of two obstacles that may be merged"
+    )
+    coast_s: NonNegativeFloat = Field(
+        0.0,
+        description="an obstacle that has lost every track giving it a position (its ranging "
+        "tracks, or a ranged camera track) is kept, predicted and reported, for this long (s) "
+        "since its last position update, so that a successor track -- the same sensor's track "
+        "re-initiated after a gate failure, or another sensor's -- that gates with it binds to it "
+        "and keeps its id (a short occlusion); 0: dropped at once",
+    )
+    coast_with_bearing_s: NonNegativeFloat | None = Field(
+        None,
+        description="the same while a bearing sensor's (camera's) track is still bound to the "
+        "obstacle: the camera holds the obstacle alive this long (s); None: coast_s",
+    )
+    handover: bool = Field(
+        False,
+        description="a sensor's new (unbound) track that was hit in its sensor's latest scan may "
+        "take over an obstacle's binding of the same sensor when the bound track missed that "
+        "scan and the new one passes the binding gate: the successor of a lost track keeps the "
+        "obstacle instead of starting a duplicate; the displaced track starts no obstacle",
     )
     max_track_misses: int | None = Field(
         None,

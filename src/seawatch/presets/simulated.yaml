@@ -64,3 +64,20 @@ sensors:
     topic: /ais/nmea
     frame_id: ais_link
     rate_hz: 0.5
+tracking:
+  # Fused-track continuity on the simulated harbor (issue 17; docs/tracking.md, "Simulated
+  # harbor and gate"), chosen on harbor seeds 11-13 (the figures are scored on seeds 1-5).
+  # Detector covariances leave out the view-dependent shift of a hull's visible part and the
+  # pose error: a lidar cluster says 0.1 m, its centroid scatters 0.3-1 m (radar and mmWave:
+  # about 1 m said, 1.5-2 m seen); without the allowance the lidar tracks fail their gates and
+  # re-initiate every 0.7 s (251 lidar ids for 18 objects in 30 s).
+  lidar:
+    added_position_sigma_m: 1.0
+  marine_radar:
+    added_position_sigma_m: 1.5
+  mmwave_radar:
+    added_position_sigma_m: 1.5
+  fusion:
+    coast_s: 2.0          # an obstacle outlives its lost track 2 s: the successor keeps its id
+    handover: true        # a re-initiated track takes over from the one that lost the target
+    merge_distance_m: 4.0 # lidar and radar obstacles of one hull (the pier's pillars: 5 m apart)

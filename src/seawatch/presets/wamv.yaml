@@ -64,3 +64,14 @@ tracking:
   lidar:
     position_sigma_m: 0.3
     cluster_radius_m: 1.5
+    # the clusters' own covariance (a few cm) leaves out how their centroid moves as the view
+    # of a buoy changes: without this the lidar tracks re-initiated every second (gate 1-5:
+    # 57-101 fused ids for 6-9 objects; docs/tracking.md, "Simulated harbor and gate"; chosen
+    # on gate seeds 4-5 with the fusion settings below, scored on 1-3)
+    added_position_sigma_m: 1.0
+  fusion:
+    coast_s: 2.0
+    handover: true
+    # a camera track with a range sigma of at most 3 m starts an obstacle: the buoys outside
+    # the lidar's 60 m and +-45 degrees (3 m and 5 m gave the same on gate seed 5)
+    camera_start_max_range_sigma_m: 3.0

@@ -2,9 +2,11 @@
 
 Preparation (Stone Soup would do it in a feeder): non-finite measurements are dropped, a
 non-finite or non-positive-definite covariance (or none) is replaced by the sensor's default
-noise, detections beyond ``max_range_m`` are dropped and position detections closer than
-``cluster_radius_m`` are merged (returns of one extended target). The result,
-:class:`Measurements`, carries the sensor's measurement model and settings to the components.
+noise (to which position sensors may add ``added_position_sigma_m`` in quadrature: error the
+detector's covariance leaves out), detections beyond ``max_range_m`` are dropped and position
+detections closer than ``cluster_radius_m`` are merged (returns of one extended target). The
+result, :class:`Measurements`, carries the sensor's measurement model and settings to the
+components.
 """
 
 from __future__ import annotations
@@ -192,6 +194,8 @@ def prepare_scan(scan: Scan, cfg: SensorModelConfig) -> Measurements:
     z = scan.z.reshape(-1, model.dim) if scan.z.size else np.zeros((0, model.dim))
     keep = np.all(np.isfinite(z), axis=1)
     R, bad_covariance = _checked_noise(scan, cfg, model, z, keep)
+    if model.name == "position" and cfg.added_position_sigma_m > 0:
+        R = R + np.eye(2) * cfg.added_position_sigma_m**2
     idx = np.flatnonzero(keep)
     z, R = z[idx], R[idx]
     if len(z):

@@ -6,7 +6,14 @@ Each fused obstacle holds at most one confirmed track per sensor. At every fusio
    instead of dragging stale estimates along);
 2. existing bindings are kept while the track lives; unbound tracks of each sensor are matched
    to the obstacles that have no track of that sensor yet by the chi-square gate on the
-   Mahalanobis distance (before the assignment) and the Hungarian method;
+   Mahalanobis distance (before the assignment) and the Hungarian method. With ``handover``,
+   also to the obstacles whose track of that sensor missed the sensor's latest scan, by a
+   track that was hit in it: a sensor tracker that lost its target's track (a gate failure)
+   and re-initiated one hands the obstacle to the successor instead of making a duplicate;
+   the displaced track starts no obstacle. An obstacle that lost every track giving its
+   position is kept for ``coast_s`` (``coast_with_bearing_s`` while a camera track is still
+   bound), predicted by the motion model and reported, so that a successor binds to it and
+   the target keeps its id through a short gap;
 3. unmatched tracks of initiating sensors (default: position sensors) start new obstacles,
    and so do those of a bearing(-range) sensor (a camera) whose position is certain enough
    (``camera_start_max_range_sigma_m``: the largest position sigma of the track, which for
@@ -137,6 +144,7 @@ class FusedObstacle:
     history: list[HistoryEntry] = field(default_factory=list)
     sensors_ever: set[str] = field(default_factory=set)
     evidence: float = 0.0  # log-likelihood ratio target vs clutter (confirmation="evidence")
+    positioned_ns: int | None = None  # last fusion step with a track that gave the position
     # (sensor, track id) -> updates counted
     seen_updates: dict[tuple[str, int], int] = field(default_factory=dict)
 
@@ -166,6 +174,8 @@ class TrackFusion:
         self._ids = itertools.count(1)
         # (sensor, tentative track id) -> the obstacle id it is reported with while acquired
         self._reserved: dict[tuple[str, int], int] = {}
+        # (sensor, track id) of tracks displaced by a successor (handover): they start nothing
+        self._retired: set[tuple[str, int]] = set()
         self.acquiring: list[FusedObstacle] = []
         self.frame_id = frame_id
         self._gate = chi2_gate_threshold(self.config.gate_probability, 2)
@@ -204,12 +214,14 @@ class TrackFusion:
         live: Live = {}
         for sensor, tracks in sensor_tracks.items():
             live[sensor] = {t.track_id: t for t in tracks if self._live(t, stamp_ns)}
-        # 1. keep live bindings, drop obstacles without sources
+        self._retired &= {(s, t.track_id) for s, tracks in sensor_tracks.items() for t in tracks}
+        # 1. keep live bindings, drop obstacles without sources (or past coasting)
         bound: set[tuple[str, int]] = set()
         kept = []
         for ob in self.obstacles:
             ob.sources = {s: i for s, i in ob.sources.items() if i in live.get(s, {})}
-            if ob.sources and (not self._ranging_required or self._ranging(ob, live)):
+            positioned = ob.sources and (not self._ranging_required or self._ranging(ob, live))
+            if positioned or self._coasting(ob, stamp_ns):
                 kept.append(ob)
                 bound.update(ob.sources.items())
         self.obstacles = kept
@@ -219,35 +231,64 @@ class TrackFusion:
         order = sorted(live, key=lambda s: (s not in self.position_sensors, s))
         for sensor in order:
             free = [tid for tid in live[sensor] if (sensor, tid) not in bound]
-            if not free:
-                continue
-            candidates = [ob for ob in self.obstacles if sensor not in ob.sources]
-            pairs = []
-            if candidates:
-                pairs = gnn_assign(*self._gate_matrix(sensor, [live[sensor][i] for i in free], candidates))
-            for a, b in pairs:
-                ob = candidates[b]
-                ob.sources[sensor] = free[a]
-                bound.add((sensor, free[a]))
-                self._fuse(ob, stamp_ns, live)
-            taken = {a for a, _ in pairs}
-            for a, tid in enumerate(free):
-                if a not in taken and self._starts(sensor, live[sensor][tid]):
-                    oid = self._reserved.pop((sensor, tid), None)
-                    ob = FusedObstacle(next(self._ids) if oid is None else oid, {sensor: tid},
-                                       evidence=self._prior_llr)
-                    bound.add((sensor, tid))
-                    self._fuse(ob, stamp_ns, live)
-                    self.obstacles.append(ob)
+            if free:
+                self._bind(sensor, free, stamp_ns, live, bound)
         if self.config.merge_distance_m > 0:
             self._merge(stamp_ns, live)
         if self.config.confirmation == "evidence":  # the evidence serves only that rule
             for ob in self.obstacles:
                 self._accumulate(ob, live)
-        self._acquire(stamp_ns, tentative or {})
+        self._acquire(stamp_ns, tentative or {}, live)
         return self.reported()
 
-    def _acquire(self, stamp_ns: int, tentative: Mapping[str, Sequence[SensorTrack]]) -> None:
+    def _bind(self, sensor: str, free: list[int], stamp_ns: int, live: Live,
+              bound: set[tuple[str, int]]) -> None:
+        """Steps 2-3 for one sensor: bind its unbound live tracks ``free`` to the obstacles that
+        have no track of it (or, with ``handover``, whose track of it missed the latest scan),
+        then start obstacles from the rest."""
+        tracks = live[sensor]
+        candidates = [ob for ob in self.obstacles if sensor not in ob.sources or self._handing_over(ob, sensor, live)]
+        pairs = []
+        if candidates:
+            m2, feasible = self._gate_matrix(sensor, [tracks[i] for i in free], candidates)
+            held = np.array([sensor in ob.sources for ob in candidates])
+            # only a fresh (hit in the latest scan), never displaced track takes an obstacle over
+            fresh = np.array([tracks[i].misses == 0 and (sensor, i) not in self._retired for i in free])
+            pairs = gnn_assign(m2, feasible & ~(held[None, :] & ~fresh[:, None]))
+        for a, b in pairs:
+            ob = candidates[b]
+            old = ob.sources.get(sensor)
+            if old is not None:
+                bound.discard((sensor, old))
+                self._retired.add((sensor, old))
+            ob.sources[sensor] = free[a]
+            bound.add((sensor, free[a]))
+            self._fuse(ob, stamp_ns, live)
+        taken = {a for a, _ in pairs}
+        for a, tid in enumerate(free):
+            if a in taken or (sensor, tid) in self._retired or not self._starts(sensor, tracks[tid]):
+                continue
+            oid = self._reserved.pop((sensor, tid), None)
+            ob = FusedObstacle(next(self._ids) if oid is None else oid, {sensor: tid},
+                               evidence=self._prior_llr)
+            bound.add((sensor, tid))
+            self._fuse(ob, stamp_ns, live)
+            self.obstacles.append(ob)
+
+    def _handing_over(self, ob: FusedObstacle, sensor: str, live: Live) -> bool:
+        """Whether ``ob``'s track of ``sensor`` missed its latest scan and may be replaced."""
+        return self.config.handover and sensor in ob.sources and live[sensor][ob.sources[sensor]].misses > 0
+
+    def _coasting(self, ob: FusedObstacle, stamp_ns: int) -> bool:
+        """Whether ``ob``, without a track that gives it a position, is still kept (``coast_s``,
+        or ``coast_with_bearing_s`` while a camera track is bound to it)."""
+        cfg = self.config
+        limit = cfg.coast_s
+        if ob.sources and cfg.coast_with_bearing_s is not None:
+            limit = cfg.coast_with_bearing_s
+        return ob.positioned_ns is not None and stamp_ns - ob.positioned_ns <= limit * 1e9 and limit > 0
+
+    def _acquire(self, stamp_ns: int, tentative: Mapping[str, Sequence[SensorTrack]], live: Live) -> None:
         """The obstacles in acquisition: one per tentative track of an initiating sensor that
         would not bind to an obstacle (the binding gate of step 2), under the id it keeps."""
         reserved: dict[tuple[str, int], int] = {}
@@ -257,7 +298,7 @@ class TrackFusion:
             tracks = [t for t in tentative[sensor] if self._live(t, stamp_ns)]
             if not tracks or not self._initiating(sensor):
                 continue
-            candidates = [ob for ob in self.obstacles if sensor not in ob.sources]
+            candidates = [ob for ob in self.obstacles if sensor not in ob.sources or self._handing_over(ob, sensor, live)]
             gated: list[bool] = [False] * len(tracks)
             if candidates:
                 gated = np.asarray(self._gate_matrix(sensor, tracks, candidates)[1].any(axis=1)).tolist()
@@ -381,7 +422,35 @@ class TrackFusion:
         items = all_items
         if not self.config.bearing_tracks_position:
             ranging = set(self._ranging(ob, live))
-            items = [it for it in all_items if it[0] in ranging] or all_items
+            items = [it for it in all_items if it[0] in ranging]
+            if not items and (not self._ranging_required or ob.positioned_ns is None):
+                items = all_items  # an obstacle never positioned takes what it has
+        if items:
+            x, P, prior = self._fused_state(ob, stamp_ns, items)
+            ob.positioned_ns = stamp_ns
+        else:  # coasting (coast_s): the motion model's prediction
+            dt = max((stamp_ns - ob.stamp_ns) * 1e-9, 0.0)
+            F, Q = self.motion.transition(np.array([dt]))
+            x, P = F[0] @ ob.x, F[0] @ ob.P @ F[0].T + Q[0]
+            P = 0.5 * (P + P.T)
+            prior = (x, P, F[0])
+        ob.x, ob.P, ob.stamp_ns = x, P, stamp_ns
+        ob.history.append((stamp_ns, x, P, *prior))
+        horizon = stamp_ns - int(self.config.smoother_interval_s * 1e9)
+        while ob.history and ob.history[0][0] < horizon:
+            ob.history.pop(0)
+        for s, t in all_items:
+            ob.sensors_ever.add(s)
+            for label, p in t.labels.items():
+                ob.label_best[label] = max(ob.label_best.get(label, 0.0), p)
+        boxes = [(t.size, t.yaw) for _, t in all_items if t.size is not None]
+        if boxes:
+            ob.size, ob.yaw = max(boxes, key=lambda box: float(box[0][0] * box[0][1]))
+
+    def _fused_state(self, ob: FusedObstacle, stamp_ns: int, items: list[tuple[str, SensorTrack]]
+                     ) -> tuple[FloatArray, FloatArray, tuple[FloatArray, FloatArray, FloatArray]]:
+        """The obstacle's state from the tracks that position it (``method``), and the prior
+        kept for the smoother; sets the velocity source."""
         xs = np.stack([t.x for _, t in items])
         Ps = np.stack([t.P for _, t in items])
         if self.config.method == "covariance_intersection" or not ob.history:
@@ -413,18 +482,7 @@ class TrackFusion:
             x = x.copy()
             x[2:] = best[1].x[2:]
         ob.velocity_source = best[0]
-        ob.x, ob.P, ob.stamp_ns = x, P, stamp_ns
-        ob.history.append((stamp_ns, x, P, *prior))
-        horizon = stamp_ns - int(self.config.smoother_interval_s * 1e9)
-        while ob.history and ob.history[0][0] < horizon:
-            ob.history.pop(0)
-        for s, t in all_items:
-            ob.sensors_ever.add(s)
-            for label, p in t.labels.items():
-                ob.label_best[label] = max(ob.label_best.get(label, 0.0), p)
-        boxes = [(t.size, t.yaw) for _, t in all_items if t.size is not None]
-        if boxes:
-            ob.size, ob.yaw = max(boxes, key=lambda box: float(box[0][0] * box[0][1]))
+        return x, P, prior
 
     def smoothed(self, obstacle_id: int) -> list[tuple[int, FloatArray, FloatArray]]:
         """Fixed-interval (RTS) smoothed ``[(stamp_ns, x, P)]`` over the last interval."""

@@ -138,6 +138,19 @@ def _train_detector(i: Inputs) -> list[str]:
             "--cache", str(i.tmp / "det-cache")]
 
 
+def _train_risfnet(i: Inputs) -> list[str]:
+    torch = pytest.importorskip("torch")  # the train extra (CI installs no torch)
+    from seawatch.train.risfnet import Risfnet
+
+    anchors = np.array([[4, 3], [7, 5], [12, 8], [18, 12], [28, 18], [45, 30]], float)
+    stats = {k: [0.0, 0.0, 0.0] if k.endswith("mean") else [1.0, 1.0, 1.0]
+             for k in ("image_mean", "image_std", "rpdm_mean", "rpdm_std")}
+    torch.save({"model": Risfnet(anchors).state_dict(), "anchors": anchors, "fusion": True, "stats": stats,
+                "seed": 0, "epoch": 0}, i.tmp / "risfnet.pt")
+    return ["--out", str(i.tmp / "risfnet-work"), "--export", str(i.tmp / "risfnet.pt"),
+            "--onnx", str(i.tmp / "risfnet.onnx")]
+
+
 # command -> (its arguments besides --json, the parts of its "JSON keys" checked)
 CASES: dict[str, tuple[Callable[[Inputs], list[str]], tuple[str, ...]]] = {
     "version": (lambda i: [], ("",)),
@@ -174,6 +187,7 @@ CASES: dict[str, tuple[Callable[[Inputs], list[str]], tuple[str, ...]]] = {
                                      "1", "--sim-samples-per-image", "200", "--out", str(i.tmp / "svm.json")], ("",)),
     "train segmenter": (_train_segmenter, ("",)),
     "train detector": (_train_detector, ("",)),
+    "train risfnet": (_train_risfnet, ("",)),
 }
 
 

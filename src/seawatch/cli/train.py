@@ -11,6 +11,9 @@
 * ``seawatch train segmenter --out model.onnx [--simulate PRESETS --weathers W --seeds S --frames N]
   [--steps S --batch B --seed K --max-wall-s T] [--json]``: the water / sky / obstacle segmenter
   (:mod:`seawatch.train.segmenter`; torch), exported as ONNX (``docs/models/segmenter.md``).
+* ``seawatch train risfnet --out DIR [--image-only] [--epochs E --steps S --seed K] [--resume]
+  [--onnx F] [--export CKPT] [--json]``: the RISFNet-style camera + mmWave fusion detector or its
+  image-only peer (:mod:`seawatch.train.risfnet`; torch), exported as ONNX (``docs/models/risfnet.md``).
 """
 
 from __future__ import annotations
@@ -171,4 +174,43 @@ def segmenter(
         print_json(summary)
     else:
         say(f"wrote {out}: {summary['simulated_frames']} simulated frames, {summary['steps']} steps, "
+            f"{summary['wall_s']} s")
+
+
+@train_app.command("risfnet")
+def risfnet(
+    out: Path = typer.Option(..., help="work folder: last.pt, last.onnx, log.jsonl (resumed from)"),
+    image_only: bool = typer.Option(False, "--image-only", help="the image-only peer (no radar branch)"),
+    epochs: int = typer.Option(18, min=1), steps: int = typer.Option(250, min=1, help="batches per epoch"),
+    batch: int = typer.Option(16, min=1), seed: int = typer.Option(0, help="seed of every random draw"),
+    lr: float = typer.Option(2e-3, min=1e-6),
+    frames: int = typer.Option(20, min=1, help="frames per training seed (seeds 1000-1079)"),
+    cache: Path = typer.Option(Path("/tmp/risfnet_cache"), help="rendered samples (.npz)"),
+    resume: bool = typer.Option(True, help="resume from OUT/last.pt when it exists"),
+    onnx: Path = typer.Option(None, help="ONNX to write at the end (default OUT/risfnet[_image].onnx)"),
+    export: Path = typer.Option(None, help="only export this checkpoint (last.pt) to --onnx, no training"),
+    json_out: bool = JSON_OPTION,
+) -> None:
+    """Train the RISFNet-style fusion detector (or its image-only peer) and export it as ONNX.
+
+    JSON keys: out, kind, training_samples, validation_samples, wall_s, last_epoch
+    """
+    try:
+        from seawatch.train.risfnet import export_checkpoint, train_risfnet
+    except ImportError as exc:
+        fail(f"error: training needs the train extra (pip install 'seawatch[train]'): {exc}")
+    if export is not None:
+        if onnx is None or not export.is_file():
+            fail(f"error: --export needs an existing checkpoint ({export}) and --onnx")
+        summary: dict = export_checkpoint(export, onnx)
+    else:
+        try:
+            summary = train_risfnet(out, not image_only, epochs, steps, batch, lr=lr, seed=seed, frames=frames,
+                                    cache=cache, resume=resume, onnx_out=onnx, log=say)
+        except ValueError as exc:
+            fail(f"error: {exc}")
+    if json_out:
+        print_json(summary)
+    else:
+        say(f"wrote {summary['out']}: {summary['kind']}, {summary['training_samples']} training samples, "
             f"{summary['wall_s']} s")

@@ -227,6 +227,24 @@ def test_json_output_is_one_document_with_the_documented_keys(name, inputs):
     assert "NaN" not in result.stdout and "Infinity" not in result.stdout
 
 
+@pytest.mark.parametrize("detector", ["risfnet", "image"])
+def test_eval_detection_of_the_fusion_detectors_has_its_documented_keys(detector):
+    """``eval detection --detector risfnet|image``: the second kind of input of one command."""
+    from seawatch.fusion.risfnet import DEFAULT_MODELS
+
+    if not DEFAULT_MODELS["fusion" if detector == "risfnet" else "image"].is_file():
+        pytest.skip("no shipped RISFNet model")
+    result = _invoke(["eval", "detection", "--detector", detector, "--simulate", "floating-waste", "--seed", "2000",
+                      "--frames", "1", "--json"])
+    assert result.exit_code == 0, f"exit {result.exit_code}\n{result.stderr}\n{result.exception!r}"
+    document = json.loads(result.stdout)
+    documented = _documented_keys(COMMANDS["eval detection"])[f"--detector {detector}"]
+    assert documented == {detector} and set(document) == documented
+    assert set(document[detector]["bands"]) == {"0-10 m", "10-20 m", "20-30 m"}
+    assert {"AP50", "AP35", "ms_per_frame", "ms_rpdm_per_frame", "source"} <= set(document[detector])
+    assert "NaN" not in result.stdout
+
+
 def test_the_human_output_goes_to_stdout_without_json(inputs):
     """The contrast: the same command without --json prints its text on stdout, and with --json
     that text moves to stderr (where it does not spoil the document)."""

@@ -325,8 +325,8 @@ def markdown_rows(run: str, result: dict) -> dict[str, list[str]]:
 def _check_detection_options(weather, detector, horizon, bag, sea_state) -> None:
     if weather is not None and weather not in ("sunny", "cloudy", "rainy", "fog"):
         fail(f"eval detection: unknown weather {weather!r}")
-    if detector not in ("classical", "flow", "learned", "blob"):
-        fail(f"eval detection: unknown detector {detector!r} (classical, flow, learned or blob)")
+    if detector not in ("classical", "flow", "learned", "blob", "risfnet", "image"):
+        fail(f"eval detection: unknown detector {detector!r} (classical, flow, learned, blob, risfnet or image)")
     if horizon not in ("imu", "image"):
         fail(f"eval detection: unknown horizon {horizon!r} (imu or image)")
     if bag is not None:
@@ -410,8 +410,10 @@ def detection(
     bag: Path | None = typer.Option(None, help="recorded seawatch bag (camera frames + /truth/<camera>)"),
     camera: str | None = typer.Option(None, help="camera sensor of the bag (default: the first)"),
     detector: str = typer.Option("classical", help="classical (three modes: eq32, no_eq32, water_search), flow, "
-                                 "learned or blob (modes eq32, no_eq32)"),
-    model: Path | None = typer.Option(None, help="--detector learned: ONNX file (default: the packaged model)"),
+                                 "learned or blob (modes eq32, no_eq32), risfnet (camera + mmWave fusion) or "
+                                 "image (its image-only peer; both: floating-waste bags or --simulate)"),
+    model: Path | None = typer.Option(None, help="--detector learned, risfnet or image: ONNX file (default: the "
+                                      "packaged model)"),
     horizon: str = typer.Option("imu", help="imu: image line searched around the attitude prediction; image: "
                                             "the image alone"),
     attitude_sigma_deg: float = typer.Option(0.2, help="1-sigma attitude error assumed for the IMU horizon band"),
@@ -425,10 +427,22 @@ def detection(
     JSON keys: eq32, no_eq32, water_search (the classical detector's modes, each with frames,
     n_truth, AP50, AP35, AP50_class_agnostic, classes, bands, range_error, fp_per_image,
     ms_per_frame, null where not measured); --detector flow: flow; --detector learned or blob:
-    eq32, no_eq32 (same keys); --images with --coco: water_search (classical)
+    eq32, no_eq32 (same keys); --images with --coco: water_search (classical); --detector risfnet:
+    risfnet (class-agnostic, bands 0-10, 10-20, 20-30 m, with ms_rpdm_per_frame and source, see
+    seawatch.eval.risfnet); --detector image: image (the same keys)
     """
     _check_detection_options(weather, detector, horizon, bag, sea_state)
-    if detector in ("learned", "blob"):
+    if detector in ("risfnet", "image"):
+        from seawatch.eval.risfnet import cli_detection as fusion_detection
+
+        if bag is None and not simulate:
+            fail(f"eval detection --detector {detector}: give --bag FILE or --simulate floating-waste")
+        try:
+            result = fusion_detection(detector, model, simulate=simulate, frames=frames, seed=seed,
+                                      sea_state=sea_state, weather=weather, bag=bag, camera=camera)
+        except (ValueError, FileNotFoundError) as exc:
+            fail(f"eval detection: {exc}")
+    elif detector in ("learned", "blob"):
         from seawatch.train.detector_eval import cli_detection
 
         if not (bag is not None or simulate or (images is not None and coco is not None)):

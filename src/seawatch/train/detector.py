@@ -42,7 +42,7 @@ from seawatch.camera.detect.learned import (
 )
 from seawatch.train.detector_data import CLASSES, Sample, augment
 
-__all__ = ["TinyYolo", "YoloLoss", "export_onnx", "train"]
+__all__ = ["TinyYolo", "YoloLoss", "decode_heads", "export_onnx", "train"]
 
 _BALANCE = (4.0, 1.0, 0.4)
 
@@ -120,15 +120,22 @@ class _Decoded(nn.Module):
         self.net = net
 
     def forward(self, x):
-        rows = []
-        for i, p in enumerate(self.net(x)):
-            _, _, h, w, no = p.shape
-            gy, gx = torch.meshgrid(torch.arange(h, dtype=p.dtype), torch.arange(w, dtype=p.dtype), indexing="ij")
-            s = p.sigmoid()
-            xy = (s[..., :2] * 2 - 0.5 + torch.stack([gx, gy], -1)) * STRIDES[i]
-            wh = (s[..., 2:4] * 2) ** 2 * self.net.anchor_tensor[i].view(1, 3, 1, 1, 2)
-            rows.append(torch.cat([xy, wh, s[..., 4:]], -1).view(1, -1, no))
-        return torch.cat(rows, 1)
+        return decode_heads(self.net(x), STRIDES, self.net.anchor_tensor)
+
+
+def decode_heads(heads, strides, anchors) -> torch.Tensor:
+    """YOLOv5 decoding of head outputs ``(B, 3, H, W, 5 + C)`` (one per stride) into rows
+    ``(B, N, 5 + C)``: ``cx, cy`` = (2 sigmoid - 0.5 + cell) x stride, ``w, h`` = (2 sigmoid)^2
+    x the head's anchors (``anchors[i]``: ``(3, 2)`` px), objectness and class probabilities."""
+    rows = []
+    for i, p in enumerate(heads):
+        _, _, h, w, no = p.shape
+        gy, gx = torch.meshgrid(torch.arange(h, dtype=p.dtype), torch.arange(w, dtype=p.dtype), indexing="ij")
+        s = p.sigmoid()
+        xy = (s[..., :2] * 2 - 0.5 + torch.stack([gx, gy], -1)) * strides[i]
+        wh = (s[..., 2:4] * 2) ** 2 * anchors[i].view(1, 3, 1, 1, 2)
+        rows.append(torch.cat([xy, wh, s[..., 4:]], -1).view(p.shape[0], -1, no))
+    return torch.cat(rows, 1)
 
 
 def _giou(a, b):

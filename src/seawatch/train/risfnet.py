@@ -50,7 +50,7 @@ from torch import nn
 from seawatch.camera.detect.learned import kmeans_anchors, postprocess
 from seawatch.fusion.risfnet import BAND_ABOVE_PX, BAND_HW, CLASSES, RPDM_HW, SIGMA_PX, horizon_band
 from seawatch.fusion.rpdm import N_FRAMES
-from seawatch.train.detector import YoloLoss, _conv, _dw, _Res
+from seawatch.train.detector import YoloLoss, _conv, _dw, _Res, decode_heads
 from seawatch.train.detector_data import _hsv
 from seawatch.train.risfnet_data import TRAIN_SEEDS, FusionSample
 
@@ -207,15 +207,7 @@ class _Decoded(nn.Module):
         self.net = net
 
     def forward(self, image, rpdm=None):
-        rows = []
-        for i, p in enumerate(self.net(image, rpdm)):
-            _, _, h, w, no = p.shape
-            gy, gx = torch.meshgrid(torch.arange(h, dtype=p.dtype), torch.arange(w, dtype=p.dtype), indexing="ij")
-            s = p.sigmoid()
-            xy = (s[..., :2] * 2 - 0.5 + torch.stack([gx, gy], -1)) * HEAD_STRIDES[i]
-            wh = (s[..., 2:4] * 2) ** 2 * self.net.anchor_tensor[i].view(1, 3, 1, 1, 2)
-            rows.append(torch.cat([xy, wh, s[..., 4:]], -1).view(p.shape[0], -1, no))
-        return torch.cat(rows, 1)
+        return decode_heads(self.net(image, rpdm), HEAD_STRIDES, self.net.anchor_tensor)
 
 
 # ------------------------------------------------------------------------------------------------

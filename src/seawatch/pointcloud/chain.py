@@ -45,7 +45,7 @@ from seawatch.pointcloud.obstacles import (
     detections_from_descriptors,
     land_and_hulls,
 )
-from seawatch.pointcloud.radar import PoseAt, cells_to_cloud, spokes_to_cloud
+from seawatch.pointcloud.radar import PoseAt, at_spoke_times, cells_to_cloud, spokes_to_cloud
 from seawatch.pointcloud.radar_detect import (
     BlobLimits,
     LandMemory,
@@ -163,18 +163,21 @@ def _voxel_and_outliers(cloud: PointCloud, cfg, counts: dict) -> PointCloud:
 
 def detect_obstacles(cloud: PointCloud, cfg, *, planar: bool = False, cluster_xy: bool = False,
                      chart: ChartMask | None = None, world_from_sensor=None,
-                     counts: dict | None = None, labels: np.ndarray | None = None) -> ChainResult:
+                     counts: dict | None = None, labels: np.ndarray | None = None,
+                     spoke_times: int | None = None) -> ChainResult:
     """Chart mask (when given), clustering, land filter, detections of a filtered cloud.
 
     ``planar``: a 2D cloud (radar): clusters and detections in x, y. ``cluster_xy``: a 3D
     cloud clustered on x, y only (detections keep their height). ``labels``: the clusters
-    are given (radar blobs: no chart mask or clustering here).
+    are given (radar blobs: no chart mask or clustering here). ``spoke_times``: the number of
+    spokes of a radar sweep, each detection then at the mean time of its points
+    (:func:`.radar.at_spoke_times`).
 
     Descriptors of all clusters are computed at once (:func:`cluster_descriptors`); hulls only
     for possible land and for kept clusters; ``Detection`` objects are built last."""
     counts = {} if counts is None else counts
     if labels is not None:
-        return _obstacles_from_labels(cloud, cfg, labels, planar, counts)
+        return _obstacles_from_labels(cloud, cfg, labels, planar, counts, spoke_times)
     if chart is not None and world_from_sensor is not None and len(cloud):
         per_m, extra = _chart_range_margin(cfg)
         k = chart.keep_mask(cloud.xyz, world_from_sensor, margin_per_range=per_m,
@@ -187,15 +190,18 @@ def detect_obstacles(cloud: PointCloud, cfg, *, planar: bool = False, cluster_xy
     if not planar and getattr(cfg, "mast_max_width_m", 0.0) > 0:
         labels = join_masts(cloud.xyz, labels, cfg.mast_max_width_m, cfg.mast_min_height_m,
                             cfg.mast_reach_m)
-    return _obstacles_from_labels(cloud, cfg, labels, planar, counts)
+    return _obstacles_from_labels(cloud, cfg, labels, planar, counts, spoke_times)
 
 
 def _obstacles_from_labels(cloud: PointCloud, cfg, labels: np.ndarray, planar: bool,
-                           counts: dict) -> ChainResult:
+                           counts: dict, spoke_times: int | None = None) -> ChainResult:
     desc = cluster_descriptors(cloud.xyz, labels)
     is_land, hulls = land_and_hulls(cloud.xyz, desc, cfg.land_max_area_m2)
-    dets = detections_from_descriptors(cloud, desc, np.flatnonzero(~is_land), cfg.range_sigma_m,
+    kept = np.flatnonzero(~is_land)
+    dets = detections_from_descriptors(cloud, desc, kept, cfg.range_sigma_m,
                                        cfg.bearing_sigma_rad, planar, hulls=hulls)
+    if spoke_times:
+        dets = at_spoke_times(dets, cloud, [desc.indices(k) for k in kept.tolist()], spoke_times)
     return ChainResult(dets, cloud, counts, int(np.count_nonzero(is_land)))
 
 
@@ -270,7 +276,8 @@ class RadarObstacleDetector:
         counts["crop"] = int(len(cloud) - np.count_nonzero(keep))
         cloud = _voxel_and_outliers(cloud.select(keep), c, counts)
         return detect_obstacles(cloud, c, planar=True, chart=self.chart,
-                                world_from_sensor=world_from_sensor, counts=counts)
+                                world_from_sensor=world_from_sensor, counts=counts,
+                                spoke_times=len(message.azimuths) if isinstance(message, RadarSweep) else None)
 
     def _run_blobs(self, sweep: RadarSweep, world_from_sensor, pose_at, cell_fields) -> ChainResult:
         c = self.cfg
@@ -297,7 +304,8 @@ class RadarObstacleDetector:
             polar_blobs(mask, sweep.ranges_m, limits, sweep.intensities, drop, land_grid)
         # the kept cells are detected cells: take their points from the cloud of all of them
         cloud = every.select(np.searchsorted(flat_all, s_idx * mask.shape[1] + j_idx))
-        return detect_obstacles(cloud, c, planar=True, labels=blob, counts=counts)
+        return detect_obstacles(cloud, c, planar=True, labels=blob, counts=counts,
+                                spoke_times=len(sweep.azimuths))
 
     def _land_cells(self, xyz: np.ndarray, world_from_sensor) -> np.ndarray:
         """Detected cells on charted land (the chart grown across bearing by the beam) or on

@@ -23,6 +23,18 @@ side beyond ``guard`` cells; ``alpha = N (Pfa^(-1/N) - 1)`` gives the false-alar
 cells (fewer at the ends of a spoke; the formula uses the actual count). ``go`` / ``so``
 use the greater / smaller of the two one-sided means (clutter edges / closely spaced
 targets) with ``N`` = one side. Only cells that pass the fixed threshold are tested.
+
+Time of a detection (:func:`at_spoke_times`): motion compensation moves the *own* ship's
+motion out of a sweep, not the target's: a cell shows the target where it was when its spoke
+was received, up to one revolution (2.5 s, 10 m at 4 m/s) after the sweep's stamp (its first
+spoke). A detection is therefore stamped at the mean time of its cells' spokes -- the same
+mean as its centroid. A blob across the start of the revolution (the bow, where a harbor's
+targets are) holds two looks at the target one revolution apart: it takes the time of the
+side with more cells (one look, in one sector of the revolution) and keeps the whole blob's
+centroid -- either side's own centroid is off the target's bearing, since the seam cuts the
+beam pattern (1-2 degrees, 3-10 m at 300 m, for a point target 0.5-2 degrees off the bow), so
+a moored target keeps its exact position and only a moving one straddling the bow keeps the
+error of the two looks' mean (half its run in a revolution).
 """
 
 from __future__ import annotations
@@ -30,14 +42,14 @@ from __future__ import annotations
 import math
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from seawatch.types import PointCloud, RadarSweep
+from seawatch.types import Detection, PointCloud, RadarSweep
 
 __all__ = ["ConstantTwist", "spokes_to_cloud", "cells_to_cloud", "sweep_from_spokes",
-           "SweepAccumulator", "cfar_mask", "ca_cfar_scale", "pose_at_from_motion"]
+           "SweepAccumulator", "cfar_mask", "ca_cfar_scale", "pose_at_from_motion", "at_spoke_times"]
 
 PoseAt = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
 
@@ -225,6 +237,28 @@ def cells_to_cloud(sweep: RadarSweep, s_idx, j_idx, *, azimuth_offset_rad: float
             raise ValueError(f"cell_fields[{name!r}]: expected shape {inten.shape}, got {grid.shape}")
         fields[name] = grid[s_idx, j_idx]
     return PointCloud(ref, sweep.sensor, sweep.frame_id, xyz, fields)
+
+
+def at_spoke_times(detections: list[Detection], cloud: PointCloud, members, n_spokes: int) -> list[Detection]:
+    """Each detection re-stamped at the mean time of its points' spokes (module docstring):
+    ``cloud.stamp_ns`` plus the mean of the points' ``t_offset`` field, ``members[i]`` being
+    the point indices of ``detections[i]`` and ``n_spokes`` the sweep's. A blob across the
+    revolution's start takes the time of its larger side. A cloud without
+    ``t_offset`` and ``spoke`` (a derived cloud from a driver that does not say) leaves the
+    detections as they are."""
+    offsets, spokes = cloud.fields.get("t_offset"), cloud.fields.get("spoke")
+    if offsets is None or spokes is None:
+        return detections
+    out = []
+    for d, idx in zip(detections, members, strict=True):
+        s = spokes[idx]
+        if len(idx) and s.min() < n_spokes // 4 and s.max() >= n_spokes - n_spokes // 4:
+            early = s < n_spokes // 2
+            idx = idx[early] if 2 * np.count_nonzero(early) >= len(idx) else idx[~early]
+        if len(idx):
+            d = replace(d, stamp_ns=cloud.stamp_ns + int(round(float(np.mean(offsets[idx], dtype=np.float64)) * 1e9)))
+        out.append(d)
+    return out
 
 
 def pose_at_from_motion(world_from_sensor, stamp_ns: int, velocity_xy, yaw_rate: float) -> PoseAt:

@@ -204,7 +204,7 @@ class ExistenceTracker(TrackerCore):
         r = self._predicted_existence(scan.stamp_ns)
         cfg = measurements.config
         rng = np.linalg.norm(prediction.x[:, :2] - measurements.origin[None], axis=1)
-        pd = detection_probability(cfg, rng)
+        pd = detection_probability(cfg, rng) * scan.covers(prediction.x)  # none outside a radar sector
         pd_pg = pd * cfg.gate_probability
         lam = clutter_density(measurements, self.clutter_maps.get(scan.sensor))
         ratio = np.zeros(hypotheses.shape)

@@ -40,6 +40,9 @@ class Scan:
     ``origin``; ranges in metres). ``R``: ``(k, m, m)`` or None (sensor default).
     ``origin``: sensor position ``(2,)`` in the tracking frame. ``sizes`` ``(k, 3)``: each
     detection's box extents (NaN: none); ``yaws`` ``(k,)``: its box yaw in the tracking frame.
+    ``sector``: ``(start, width)`` radians, the bearings (counter-clockwise from the frame's x
+    axis, seen from ``origin``) this scan looked at -- one azimuth sector of a rotating radar
+    -- or None (all around); a track outside it is not missed by this scan (:meth:`covers`).
     """
 
     stamp_ns: int
@@ -51,6 +54,7 @@ class Scan:
     scores: FloatArray | None = None
     sizes: FloatArray | None = None
     yaws: FloatArray | None = None
+    sector: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
         self.stamp_ns = int(self.stamp_ns)
@@ -61,6 +65,17 @@ class Scan:
 
     def __len__(self) -> int:
         return int(self.z.shape[0])
+
+    def covers(self, xy: ArrayLike) -> NDArray[np.bool_]:
+        """Which of the positions ``xy`` (``(n, >= 2)``, first two columns used) lie in the
+        scan's ``sector`` (all of them without one)."""
+        p = np.asarray(xy, dtype=np.float64)
+        p = p.reshape(len(p), -1) if p.size else np.zeros((0, 2))
+        if self.sector is None:
+            return np.ones(len(p), bool)
+        start, width = self.sector
+        bearing = np.arctan2(p[:, 1] - self.origin[1], p[:, 0] - self.origin[0])
+        return np.asarray(np.mod(bearing - start, 2 * np.pi) <= width, bool)
 
     def attributes(self, index: int) -> tuple[str | None, float, FloatArray | None, float | None]:
         """Label, score (1.0 when none), size ``(3,)`` and box yaw of detection ``index``,

@@ -110,6 +110,7 @@ class Tracker(TrackerCore):
         :class:`Track` messages from them)."""
         if not self._in_order(scan):
             return self._confirmed()
+        aside = self._outside(scan)
         measurements = self._measurements(scan)
         tracks = self.tracks
         prediction = self.predictor.predict(tracks, scan.stamp_ns)
@@ -121,8 +122,19 @@ class Tracker(TrackerCore):
         )
         self._record(posterior, assignment, measurements)
         self._review_and_delete(scan.stamp_ns)
-        self.tracks += self.initiator.initiate(measurements, ~explained)
+        self.tracks += self.initiator.initiate(measurements, ~explained) + aside
         return self._confirmed()
+
+    def _outside(self, scan: Scan) -> list[TrackState]:
+        """Take out the tracks outside the sector the scan looked at (:attr:`Scan.sector`, a
+        rotating radar's): they sit the scan out, neither hit nor missed, so that a target
+        in another sector can neither steal this sector's detections nor be missed by it."""
+        if scan.sector is None or not self.tracks:
+            return []
+        inside = scan.covers([t.x for t in self.tracks]).tolist()
+        aside = [t for t, keep in zip(self.tracks, inside, strict=True) if not keep]
+        self.tracks = [t for t, keep in zip(self.tracks, inside, strict=True) if keep]
+        return aside
 
     # -- steps ---------------------------------------------------------------------------
     def _record(

@@ -207,6 +207,12 @@ class _MarineRadarFields(_RadarFields):
     land_memory_min_revolutions: int = Field(4, ge=1, description="revolutions before anything is land")
     land_memory_min_area_m2: _Positive = Field(
         1500.0, description="persistent regions smaller than this are moored boats, buoys: not land")
+    land_memory_drift_revolutions: int = Field(
+        3, ge=0, description="a persistent region is land only where the return on it (connected hit cells) "
+        "moved its centroid at most land_memory_max_drift_m over this many revolutions (a slow ship's "
+        "moves; 0: no test)")
+    land_memory_max_drift_m: _NonNegative = Field(
+        5.0, description="largest centroid drift of land over land_memory_drift_revolutions (m)")
 
 
 class RadarProcessingConfig(_MarineRadarFields):

@@ -243,7 +243,8 @@ class RadarObstacleDetector:
         self.chart = chart
         c = self.cfg
         self.memory = LandMemory(c.land_memory_cell_m, c.land_memory_decay, c.land_memory_min_persistence,
-                                 c.land_memory_min_revolutions, c.land_memory_min_area_m2) \
+                                 c.land_memory_min_revolutions, c.land_memory_min_area_m2,
+                                 c.land_memory_max_drift_m, c.land_memory_drift_revolutions) \
             if c.land_memory else None
 
     def to_cloud(self, sweep: RadarSweep, pose_at: PoseAt | None = None,

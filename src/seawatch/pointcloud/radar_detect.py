@@ -26,7 +26,8 @@ image of one revolution before anything becomes a point:
 4. **Land memory** (:class:`LandMemory`): a world-fixed grid of how often each cell held a
    detection over the last revolutions; persistent cells joined into regions larger than
    ``min_area_m2`` are land that no chart shows (moored boats and buoys are persistent too,
-   but small).
+   but small) when their return does not move over a few revolutions (a slow ship smeared
+   across the beam is persistent and large, but moves).
 
 Inputs: ``uint8`` (or float) intensities ``S x R`` with ``db_per_count`` dB per count; outputs
 are boolean masks, labels and grids. Nothing here imports the chain; :mod:`.chain` wires it.
@@ -323,19 +324,40 @@ class LandMemory:
     A grid cell's persistence is an exponential average (``decay`` per revolution) of whether
     it held a detection; it is land when that exceeds ``min_persistence`` after at least
     ``min_revolutions`` and its 8-connected region of such cells covers ``min_area_m2``.
+
+    A slow ship is persistent too: the beam smears it across 50-150 m of bearing, so it keeps
+    hitting the same cells for many revolutions while it moves. So a cell is land only when,
+    besides, the return it belongs to stays put: the centroid of its 8-connected component of
+    this revolution's hit cells lies within ``max_drift_m`` of a component's centroid
+    ``drift_revolutions`` revolutions before. A target at ``v`` m/s moves ``v T
+    drift_revolutions`` (7.5 m at 1 m/s, 3 revolutions of 2.5 s); land's component changes
+    only by the speckle at its edge -- and by what the moving own ship newly sees or loses
+    behind it, so a cell once found fixed stays land while it is persistent. (The persistent
+    region's own centroid lags a moving target and moves by whole cells: 4.6 m where the
+    target moved 7.5 m, too close to land's jitter.) ``drift_revolutions=0``: no drift test
+    (the memory before issue 16).
     """
 
     def __init__(self, cell_m: float = 5.0, decay: float = 0.8, min_persistence: float = 0.6,
-                 min_revolutions: int = 4, min_area_m2: float = 400.0) -> None:
+                 min_revolutions: int = 4, min_area_m2: float = 400.0, max_drift_m: float = 5.0,
+                 drift_revolutions: int = 3) -> None:
         if cell_m <= 0 or not 0 < decay < 1:
             raise ValueError("LandMemory: needs cell_m > 0 and 0 < decay < 1")
+        if max_drift_m < 0 or drift_revolutions < 0:
+            raise ValueError("LandMemory: needs max_drift_m >= 0 and drift_revolutions >= 0")
         self.cell_m = float(cell_m)
         self.decay = float(decay)
         self.min_persistence = float(min_persistence)
         self.min_revolutions = int(min_revolutions)
         self.min_area_m2 = float(min_area_m2)
+        self.max_drift_m = float(max_drift_m)
+        self.drift_revolutions = int(drift_revolutions)
         self.revolutions = 0
         self._score: dict[tuple[int, int], float] = {}
+        # centroids (m) of the large hit components of the last revolutions, oldest first
+        self._centroids: list[np.ndarray] = []
+        # cells once found fixed (``_code``d, sorted): land while they are persistent
+        self._learnt = np.zeros(0, np.int64)
 
     def update(self, world_xy: np.ndarray) -> np.ndarray:
         xy = np.asarray(world_xy, np.float64).reshape(-1, 2)
@@ -349,6 +371,7 @@ class LandMemory:
             score[k] = score.get(k, 0.0) + (1.0 - d)
         self._score = score
         self.revolutions += 1
+        fixed = self._fixed_hits(uniq)
         if self.revolutions < self.min_revolutions or not len(uniq):
             return np.zeros(len(xy), bool)
         land_keys = [k for k, v in score.items() if v >= self.min_persistence * (1 - d ** self.revolutions)]
@@ -366,4 +389,46 @@ class LandMemory:
         inside = np.all((rel >= 0) & (rel < grid.shape), axis=1)
         land_cell = np.zeros(len(uniq), bool)
         land_cell[inside] = big[regions[tuple(rel[inside].T)]]
+        code = _code(uniq)
+        land_cell &= fixed | np.isin(code, self._learnt)
+        kept = self._learnt[np.isin(self._learnt, _code(pk))]
+        self._learnt = np.union1d(kept, code[land_cell])
         return land_cell[inverse]
+
+    def _fixed_hits(self, uniq: np.ndarray) -> np.ndarray:
+        """Per hit cell (``uniq``, grid keys): does its 8-connected component of this
+        revolution's hit cells have its centroid within ``max_drift_m`` of a component's
+        ``drift_revolutions`` revolutions before? Components smaller than a quarter of
+        ``min_area_m2`` (clutter, speckle) are not remembered. Remembers this revolution's."""
+        if not len(uniq):
+            self._remember(np.zeros((0, 2)))
+            return np.zeros(0, bool)
+        origin = uniq.min(axis=0)
+        rel = uniq - origin
+        grid = np.zeros(tuple(rel.max(axis=0) + 1), bool)
+        grid[tuple(rel.T)] = True
+        comps, n_comps = ndimage.label(grid, structure=np.ones((3, 3), bool))
+        comp = comps[tuple(rel.T)]
+        count = np.bincount(comp, minlength=n_comps + 1)
+        sums = np.stack([np.bincount(comp, uniq[:, a] + 0.5, minlength=n_comps + 1) for a in (0, 1)], axis=1)
+        centre = sums / np.maximum(count, 1)[:, None] * self.cell_m
+        large = count * self.cell_m ** 2 >= 0.25 * self.min_area_m2
+        large[0] = False
+        self._remember(centre[large])
+        if self.drift_revolutions == 0:
+            return np.ones(len(uniq), bool)
+        if len(self._centroids) <= self.drift_revolutions or not len(self._centroids[0]):
+            return np.zeros(len(uniq), bool)
+        before = self._centroids[0]
+        nearest = np.min(np.linalg.norm(centre[:, None, :] - before[None, :, :], axis=2), axis=1)
+        return (nearest <= self.max_drift_m)[comp]
+
+    def _remember(self, centroids: np.ndarray) -> None:
+        self._centroids.append(centroids)
+        del self._centroids[: -self.drift_revolutions - 1]
+
+
+def _code(keys: np.ndarray) -> np.ndarray:
+    """One int64 per grid key ``(i, j)`` (|i|, |j| < 2^31 cells: 10^7 km at 5 m)."""
+    keys = np.asarray(keys, np.int64).reshape(-1, 2)
+    return (keys[:, 0] << 32) + (keys[:, 1] & 0xFFFFFFFF)

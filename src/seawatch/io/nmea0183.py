@@ -32,7 +32,7 @@ import pyais
 import pyais.exceptions
 import pynmea2
 
-__all__ = ["AisReport", "AisTarget", "Nmea0183Decoder", "NmeaRecord", "NmeaStats", "OwnShipRecord",
+__all__ = ["AisReport", "AisTarget", "merge_ais", "Nmea0183Decoder", "NmeaRecord", "NmeaStats", "OwnShipRecord",
            "latest_own_ship"]
 
 MPS_PER_KNOT = 1852.0 / 3600.0
@@ -124,6 +124,26 @@ class AisTarget(AisReport):
     of the latest position (or of the latest report if none had a position)."""
 
     n_reports: int = 0
+
+    @property
+    def length_m(self) -> float | None:
+        return None if self.to_bow_m is None or self.to_stern_m is None else self.to_bow_m + self.to_stern_m
+
+    @property
+    def width_m(self) -> float | None:
+        return None if self.to_port_m is None or self.to_starboard_m is None else self.to_port_m + self.to_starboard_m
+
+
+def merge_ais(target: AisTarget | None, report: AisReport) -> AisTarget:
+    """``target`` (the MMSI's merge so far, or None) updated with ``report``: its fields that
+    are not None replace the target's; ``stamp_ns`` moves only with a position (or while the
+    target has none)."""
+    values = {f.name: getattr(report, f.name) for f in fields(AisReport)}
+    if target is None:
+        return AisTarget(**values, n_reports=1)
+    if report.latitude_deg is None and target.latitude_deg is not None:
+        values.pop("stamp_ns")
+    return replace(target, **{k: v for k, v in values.items() if v is not None}, n_reports=target.n_reports + 1)
 
 
 NmeaRecord = OwnShipRecord | AisReport
@@ -312,16 +332,10 @@ class Nmea0183Decoder:
 
     def ais_targets(self) -> dict[int, AisTarget]:
         """One :class:`AisTarget` per MMSI: the latest value of each field over its reports."""
-        merged: dict[int, dict[str, Any]] = {}
+        merged: dict[int, AisTarget] = {}
         for report in self.ais:
-            target = merged.setdefault(report.mmsi, {"n_reports": 0, "stamp_ns": report.stamp_ns})
-            values = {f.name: getattr(report, f.name) for f in fields(AisReport)}
-            has_position = report.latitude_deg is not None
-            if not has_position and "latitude_deg" in target:
-                values.pop("stamp_ns")
-            target.update({k: v for k, v in values.items() if v is not None})
-            target["n_reports"] += 1
-        return {mmsi: AisTarget(**values) for mmsi, values in merged.items()}
+            merged[report.mmsi] = merge_ais(merged.get(report.mmsi), report)
+        return merged
 
     # -- one line ---------------------------------------------------------------------------
 

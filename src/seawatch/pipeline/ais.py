@@ -24,54 +24,16 @@ from __future__ import annotations
 
 import math
 from collections import defaultdict
-from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
 
-from seawatch.io.nmea0183 import AisReport, Nmea0183Decoder
+from seawatch.io.nmea0183 import AisReport, AisTarget, Nmea0183Decoder, merge_ais
 from seawatch.pipeline.events import Sink
 from seawatch.pipeline.summary import AisStats, RunSummary
 from seawatch.types import AisSentence
 
-__all__ = ["AisTable", "AisTargetState", "AisStatsSink"]
-
-
-@dataclass
-class AisTargetState:
-    """The latest value of every field one MMSI has sent (``None``: never sent, or "not
-    available"); ``position_stamp_ns``: when its latest position was received."""
-
-    mmsi: int
-    stamp_ns: int
-    position_stamp_ns: int | None = None
-    message_type: int | None = None
-    latitude_deg: float | None = None
-    longitude_deg: float | None = None
-    sog_mps: float | None = None
-    cog_rad: float | None = None
-    heading_rad: float | None = None
-    nav_status: int | None = None
-    name: str | None = None
-    callsign: str | None = None
-    ship_type: int | None = None
-    to_bow_m: float | None = None
-    to_stern_m: float | None = None
-    to_port_m: float | None = None
-    to_starboard_m: float | None = None
-    n_reports: int = 0
-
-    @property
-    def length_m(self) -> float | None:
-        return None if self.to_bow_m is None or self.to_stern_m is None else self.to_bow_m + self.to_stern_m
-
-    @property
-    def width_m(self) -> float | None:
-        return None if self.to_port_m is None or self.to_starboard_m is None else self.to_port_m + self.to_starboard_m
-
-
-_MERGED = tuple(f.name for f in fields(AisTargetState)
-                if f.name not in ("mmsi", "stamp_ns", "position_stamp_ns", "n_reports"))
+__all__ = ["AisTable", "AisStatsSink"]
 
 
 class AisTable:
@@ -82,8 +44,10 @@ class AisTable:
             raise ValueError(f"processing.ais.max_age_s: must be a finite number > 0, got {max_age_s}")
         self.max_age_ns = int(max_age_s * 1e9)
         self.decoder = Nmea0183Decoder()
-        self.targets: dict[int, AisTargetState] = {}
-        self.own: AisTargetState | None = None
+        #: MMSI -> the merge of its reports (:func:`~seawatch.io.nmea0183.merge_ais`: its
+        #: ``stamp_ns`` is the time of its latest position)
+        self.targets: dict[int, AisTarget] = {}
+        self.own: AisTarget | None = None
         self.keep_history = keep_history
         #: MMSI -> (stamp_ns, latitude_deg, longitude_deg) of every position report (keep_history)
         self.history: dict[int, list[tuple[int, float, float]]] = defaultdict(list)
@@ -113,30 +77,23 @@ class AisTable:
     def add(self, report: AisReport) -> None:
         """Merge one decoded report into its MMSI's target."""
         if report.own_vessel:
-            state = self.own = self.own or AisTargetState(report.mmsi, report.stamp_ns)
+            self.own = merge_ais(self.own, report)
         else:
-            state = self.targets.setdefault(report.mmsi, AisTargetState(report.mmsi, report.stamp_ns))
-        state.stamp_ns = max(state.stamp_ns, report.stamp_ns)
-        state.n_reports += 1
-        for name in _MERGED:
-            value = getattr(report, name)
-            if value is not None:
-                setattr(state, name, value)
+            self.targets[report.mmsi] = merge_ais(self.targets.get(report.mmsi), report)
         if report.latitude_deg is not None and report.longitude_deg is not None:
-            state.position_stamp_ns = report.stamp_ns
             if self.keep_history and not report.own_vessel:
                 self.history[report.mmsi].append((report.stamp_ns, report.latitude_deg, report.longitude_deg))
 
-    def current(self, stamp_ns: int) -> list[AisTargetState]:
+    def current(self, stamp_ns: int) -> list[AisTarget]:
         """The targets whose latest position is no older than ``max_age_s`` at ``stamp_ns``, by
         MMSI (a target going stale is counted in ``aged_out`` once; its static data is kept
         for when it reports again)."""
         out = []
         for mmsi in sorted(self.targets):
             target = self.targets[mmsi]
-            if target.position_stamp_ns is None:
+            if target.latitude_deg is None or target.longitude_deg is None:
                 continue
-            if stamp_ns - target.position_stamp_ns > self.max_age_ns:
+            if stamp_ns - target.stamp_ns > self.max_age_ns:
                 if mmsi not in self._stale:
                     self._stale.add(mmsi)
                     self.aged_out += 1
@@ -168,7 +125,7 @@ class AisTable:
         out = []
         own = None if ownship_position is None else np.asarray(ownship_position, float)[:2]
         for t in self.current(stamp_ns):
-            assert t.latitude_deg is not None and t.longitude_deg is not None and t.position_stamp_ns is not None
+            assert t.latitude_deg is not None and t.longitude_deg is not None
             position = rng = bearing = None
             if plane is not None:
                 e, n, _ = plane.geodetic_to_enu(t.latitude_deg, t.longitude_deg, 0.0)
@@ -184,7 +141,7 @@ class AisTable:
                 "heading_true_rad": _round(t.heading_rad), "nav_status": t.nav_status,
                 "length_m": t.length_m, "width_m": t.width_m, "to_bow_m": t.to_bow_m, "to_stern_m": t.to_stern_m,
                 "to_port_m": t.to_port_m, "to_starboard_m": t.to_starboard_m,
-                "age_s": round((stamp_ns - t.position_stamp_ns) * 1e-9, 3), "range_m": rng,
+                "age_s": round((stamp_ns - t.stamp_ns) * 1e-9, 3), "range_m": rng,
                 "bearing_true_rad": bearing, "n_reports": t.n_reports,
             })
         return out

@@ -155,7 +155,18 @@ def main(argv=None) -> None:
     ap.add_argument("--diagnose", action="store_true", help="distinct ids per tracker, fused births by cause")
     ap.add_argument("--bag-tracking", action="store_true",
                     help="keep the tracking settings embedded in the bag (default: the preset's current ones)")
+    ap.add_argument("--set", dest="assignments", action="append", default=[], metavar="KEY=VALUE",
+                    help="a dotted config field for every run, the value as YAML (repeatable): the tuning "
+                         "grids of docs/tracking.md, e.g. --set tracking.fusion.coast_s=3")
     args = ap.parse_args(argv)
+    import yaml
+
+    extra = {}
+    for item in args.assignments:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            ap.error(f"--set: expected KEY=VALUE, got {item!r}")
+        extra[key] = yaml.safe_load(value)
     from seawatch.sim.presets import build_preset
     from seawatch.sim.recorder import record
     from seawatch.sim.world import World
@@ -169,6 +180,7 @@ def main(argv=None) -> None:
                 record(World(build_preset(preset, seed, duration_s=args.duration)), bag, progress=False)
             n_true, object_minutes = _truth(preset, seed, args.duration)
             base = {} if args.bag_tracking else {"tracking": _preset_tracking(preset, seed)}
+            base = base | extra
             variants = {"all sensors": base}
             if not args.no_camera_peer:
                 variants["no cameras"] = base | {"pipeline.chains": {c: "none" for c in _cameras(preset, seed)}}
